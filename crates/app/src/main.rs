@@ -1,0 +1,42 @@
+//! `gesticulate`: the native command-line program of Gesticulate.
+//!
+//! Subcommands turn speech into prosody features (`features`) and measure the pipeline
+//! (`bench`). Every subcommand has `--help`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Speech-driven gesture synthesis: prosody features, motion, rendering and benchmarks.
+#[derive(Debug, Parser)]
+#[command(name = "gesticulate", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Extract prosody (power and F0) from a WAV file as CSV.
+    Features(cli::features::FeaturesArgs),
+    /// Measure the speed of parts of the pipeline against baselines.
+    #[command(subcommand)]
+    Bench(cli::bench::BenchCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Features(args) => cli::features::run(&args),
+        Command::Bench(command) => cli::bench::run(&command),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("gesticulate: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,1 @@
+"""Subcommands of `gesticulate-train`, one module each (see `gesticulate_trainer.cli`)."""
