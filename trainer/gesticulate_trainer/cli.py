@@ -13,7 +13,10 @@ import sys
 from collections.abc import Sequence
 
 # Modules that provide subcommands, in the order `--help` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("gesticulate_trainer.commands.features",)
+COMMAND_MODULES: tuple[str, ...] = (
+    "gesticulate_trainer.commands.features",
+    "gesticulate_trainer.commands.export",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

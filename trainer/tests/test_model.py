@@ -1,0 +1,96 @@
+"""The generator and critic follow DESIGN.md 5-6."""
+
+import torch
+
+from gesticulate_trainer.model import (
+    Critic,
+    CriticConfig,
+    Generator,
+    GeneratorConfig,
+    conv_lengths,
+    parameter_count,
+)
+
+
+def expected_generator_parameters(c: GeneratorConfig) -> int:
+    def linear(i: int, o: int) -> int:
+        return i * o + o
+
+    def bigru(i: int, h: int) -> int:
+        return 2 * (3 * h * i + 3 * h * h + 2 * 3 * h)
+
+    return (
+        linear(c.audio_dim, c.audio_hidden)
+        + linear(c.audio_hidden, c.audio_out)
+        + linear(c.noise_dim, c.noise_hidden)
+        + linear(c.noise_hidden, c.noise_out)
+        + bigru(c.gru_input, c.gru_hidden)
+        + bigru(c.gru_hidden, c.gru_hidden)
+        + 2 * 2 * c.chunk_frames * c.gru_hidden
+        + linear(c.gru_hidden, c.out_hidden)
+        + linear(c.out_hidden, c.pose_dim)
+    )
+
+
+def test_generator_parameter_count_is_the_papers():
+    g = Generator()
+    n = parameter_count(g)
+    assert n == expected_generator_parameters(GeneratorConfig())
+    assert 1_700_000 <= n <= 1_750_000  # "about 1.72 M"
+
+
+def test_generator_uses_pytorch_gru_names():
+    names = set(Generator().state_dict())
+    for layer in ("gru1", "gru2"):
+        for kind in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
+            assert f"{layer}.{kind}_l0" in names
+            assert f"{layer}.{kind}_l0_reverse" in names
+
+
+def test_generator_shapes_and_noise_matter():
+    torch.manual_seed(0)
+    g = Generator().eval()
+    audio = torch.randn(2, 34, 3)
+    seed = torch.zeros(2, 34, 36)
+    z1, z2 = torch.randn(2, 20), torch.randn(2, 20)
+    with torch.no_grad():
+        y1, y1b, y2 = g(audio, z1, seed), g(audio, z1, seed), g(audio, z2, seed)
+    assert y1.shape == (2, 34, 36)
+    assert torch.equal(y1, y1b)  # eval mode is deterministic
+    assert (y1 - y2).abs().max() > 1e-3  # noise changes the output
+
+
+def test_generator_directions_are_summed():
+    """A backward-only change at the last frame reaches frame 0 only through the reverse GRU."""
+    torch.manual_seed(1)
+    g = Generator().eval()
+    audio = torch.randn(1, 34, 3)
+    z = torch.randn(1, 20)
+    seed = torch.zeros(1, 34, 36)
+    changed = audio.clone()
+    changed[0, -1] += 3.0
+    with torch.no_grad():
+        y, y_changed = g(audio, z, seed), g(changed, z, seed)
+    assert (y[0, 0] - y_changed[0, 0]).abs().max() > 0
+
+
+def test_critic_shapes_and_parameter_count():
+    c = CriticConfig()
+    assert conv_lengths(c) == [32, 15, 13, 5, 3, 1]
+    critic = Critic(c)
+    score = critic(torch.randn(3, 34, 3), torch.randn(3, 34, 36))
+    assert score.shape == (3,)
+
+    def linear(i: int, o: int) -> int:
+        return i * o + o
+
+    convs = sum(i * o * k + o for i, o, k, _ in c.convs)
+    norms = sum(
+        2 * o * t for (_, o, _, _), t in zip(c.convs[:-1], conv_lengths(c)[:-1], strict=True)
+    )
+    expected = (
+        linear(3, 32) + linear(32, 64) + linear(36, 32) + linear(32, 64)
+        + convs + norms
+        + linear(1024, 256) + linear(256, 64) + linear(64, 1)
+    )  # fmt: skip
+    assert parameter_count(critic) == expected
