@@ -1,10 +1,28 @@
 //! The Gesticulate model contract (DESIGN.md sections 4-7), free of GPU and browser code.
 //!
 //! - [`skeleton`]: the 12 joints the model drives, on the Takeuchi et al. 2017 BVH skeleton;
-//! - [`rotation`]: rotation vectors (axis * angle) and quaternions.
+//! - [`rotation`]: rotation vectors (axis * angle) and quaternions;
+//! - [`manifest`], [`weights`], [`model`]: the weights contract (DESIGN.md 7), strictly checked;
+//! - [`generator`]: the CPU reference generator (DESIGN.md 5), the ground truth for GPU paths;
+//! - [`synth`], [`noise`], [`filter`]: chunked synthesis of any length, seeded noise, smoothing;
+//! - [`golden`]: the trainer's golden outputs that the generators are tested against.
 
+pub mod error;
+pub mod filter;
+pub mod generator;
+pub mod golden;
+pub mod manifest;
+pub mod model;
+pub mod noise;
 pub mod rotation;
 pub mod skeleton;
+pub mod synth;
+pub mod weights;
+
+pub use error::ModelError;
+pub use generator::{ChunkGenerator, ChunkInput, CpuGenerator};
+pub use manifest::Manifest;
+pub use model::Model;
 
 /// Motion frames per second.
 pub const MOTION_FPS: u32 = 20;

@@ -1,0 +1,205 @@
+//! The CPU reference generator: DESIGN.md 5 in plain f32 Rust, written for clarity.
+//!
+//! One chunk at a time, in exactly the order of the trainer's `Generator.forward`:
+//! audio MLP and noise MLP (LeakyReLU 0.2 after each layer), concatenation with the seed poses,
+//! two bidirectional GRU layers with the directions summed, each followed by a LayerNorm over
+//! the whole `(frames, hidden)` block, and the output MLP. GRU gates follow PyTorch:
+//! `r = σ(W_ir x + b_ir + W_hr h + b_hr)`, `z = σ(W_iz x + b_iz + W_hz h + b_hz)`,
+//! `n = tanh(W_in x + b_in + r ⊙ (W_hn h + b_hn))`, `h' = (1 - z) ⊙ n + z ⊙ h`.
+//! Everything is normalised units; de-normalisation is [`crate::synth`]'s job.
+
+use crate::error::ModelError;
+use crate::weights::{BiGru, GeneratorWeights, GruDirection, LayerNorm, Linear, LAYER_NORM_EPS};
+
+/// LeakyReLU slope of every hidden layer.
+pub const LEAKY_SLOPE: f32 = 0.2;
+
+/// Normalised inputs of one chunk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkInput {
+    /// `frames x audio_dim` normalised audio features.
+    pub audio: Vec<f32>,
+    /// `noise_dim` noise values.
+    pub z: Vec<f32>,
+    /// `frames x 36` normalised seed poses (zero after the seed frames).
+    pub seed: Vec<f32>,
+}
+
+/// Anything that turns a batch of chunk inputs into normalised poses (CPU or GPU).
+pub trait ChunkGenerator {
+    /// One `frames x 36` output per input, in order.
+    fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError>;
+}
+
+fn leaky(x: f32) -> f32 {
+    if x >= 0.0 {
+        x
+    } else {
+        LEAKY_SLOPE * x
+    }
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl Linear {
+    /// `W x + b` for one vector.
+    pub fn apply(&self, x: &[f32]) -> Vec<f32> {
+        self.weight
+            .chunks_exact(self.in_dim)
+            .zip(&self.bias)
+            .map(|(row, b)| dot(row, x) + b)
+            .collect()
+    }
+}
+
+impl GruDirection {
+    /// Runs the recurrence over `frames` (each `input` wide) in the given time order.
+    fn run(&self, frames: &[Vec<f32>], hidden: usize, reverse: bool) -> Vec<Vec<f32>> {
+        let input = frames.first().map_or(0, Vec::len);
+        let mut h = vec![0.0f32; hidden];
+        let mut out = vec![Vec::new(); frames.len()];
+        let order: Vec<usize> = if reverse {
+            (0..frames.len()).rev().collect()
+        } else {
+            (0..frames.len()).collect()
+        };
+        for t in order {
+            let x = &frames[t];
+            let gi =
+                |row: usize| dot(&self.w_ih[row * input..(row + 1) * input], x) + self.b_ih[row];
+            let gh =
+                |row: usize| dot(&self.w_hh[row * hidden..(row + 1) * hidden], &h) + self.b_hh[row];
+            let next: Vec<f32> = (0..hidden)
+                .map(|j| {
+                    let r = sigmoid(gi(j) + gh(j));
+                    let z = sigmoid(gi(hidden + j) + gh(hidden + j));
+                    let n = (gi(2 * hidden + j) + r * gh(2 * hidden + j)).tanh();
+                    (1.0 - z) * n + z * h[j]
+                })
+                .collect();
+            h = next;
+            out[t] = h.clone();
+        }
+        out
+    }
+}
+
+impl BiGru {
+    /// Both directions over the frames, summed.
+    pub fn apply(&self, frames: &[Vec<f32>]) -> Vec<Vec<f32>> {
+        let fwd = self.forward.run(frames, self.hidden, false);
+        let rev = self.reverse.run(frames, self.hidden, true);
+        fwd.iter()
+            .zip(&rev)
+            .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x + y).collect())
+            .collect()
+    }
+}
+
+impl LayerNorm {
+    /// Normalises the whole block (all frames together), then applies the affine part.
+    pub fn apply(&self, frames: &mut [Vec<f32>]) {
+        let n = frames.iter().map(Vec::len).sum::<usize>() as f64;
+        let mean = frames.iter().flatten().map(|&v| f64::from(v)).sum::<f64>() / n;
+        let var = frames
+            .iter()
+            .flatten()
+            .map(|&v| (f64::from(v) - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        let inv_std = 1.0 / (var + f64::from(LAYER_NORM_EPS)).sqrt();
+        for (i, v) in frames.iter_mut().flatten().enumerate() {
+            let normalised = ((f64::from(*v) - mean) * inv_std) as f32;
+            *v = normalised * self.gamma[i] + self.beta[i];
+        }
+    }
+}
+
+/// The reference generator over a set of weights.
+#[derive(Debug, Clone)]
+pub struct CpuGenerator {
+    pub weights: GeneratorWeights,
+}
+
+impl CpuGenerator {
+    pub fn new(weights: GeneratorWeights) -> Self {
+        Self { weights }
+    }
+
+    /// Checks the lengths and finiteness of one chunk's inputs.
+    pub fn check_input(&self, input: &ChunkInput) -> Result<(), ModelError> {
+        check_input(&self.weights, input)
+    }
+
+    /// Normalised poses (`frames x 36`) for one chunk.
+    pub fn forward(&self, input: &ChunkInput) -> Result<Vec<f32>, ModelError> {
+        self.check_input(input)?;
+        let w = &self.weights;
+        let a = &w.arch;
+        let noise = w.noise2.apply(
+            &w.noise1
+                .apply(&input.z)
+                .into_iter()
+                .map(leaky)
+                .collect::<Vec<_>>(),
+        );
+        let noise: Vec<f32> = noise.into_iter().map(leaky).collect();
+        let frames: Vec<Vec<f32>> = (0..a.chunk_frames)
+            .map(|t| {
+                let audio = &input.audio[t * a.audio_dim..(t + 1) * a.audio_dim];
+                let hidden: Vec<f32> = w.audio1.apply(audio).into_iter().map(leaky).collect();
+                let mut x: Vec<f32> = w.audio2.apply(&hidden).into_iter().map(leaky).collect();
+                x.extend_from_slice(&noise);
+                x.extend_from_slice(&input.seed[t * a.pose_dim..(t + 1) * a.pose_dim]);
+                x
+            })
+            .collect();
+        let mut h1 = w.gru1.apply(&frames);
+        w.norm1.apply(&mut h1);
+        let mut h2 = w.gru2.apply(&h1);
+        w.norm2.apply(&mut h2);
+        let mut out = Vec::with_capacity(a.chunk_frames * a.pose_dim);
+        for h in &h2 {
+            let hidden: Vec<f32> = w.out1.apply(h).into_iter().map(leaky).collect();
+            out.extend(w.out2.apply(&hidden));
+        }
+        Ok(out)
+    }
+}
+
+/// Checks the lengths and finiteness of one chunk's inputs against the architecture.
+pub fn check_input(weights: &GeneratorWeights, input: &ChunkInput) -> Result<(), ModelError> {
+    let a = &weights.arch;
+    let fields = [
+        ("audio", &input.audio, a.chunk_frames * a.audio_dim),
+        ("z", &input.z, a.noise_dim),
+        ("seed", &input.seed, a.chunk_frames * a.pose_dim),
+    ];
+    for (what, values, len) in fields {
+        if values.len() != len {
+            return Err(ModelError::input(
+                what,
+                format!("has {} values, want {len}", values.len()),
+            ));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::input(
+                what,
+                format!("element {i} is not finite"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl ChunkGenerator for CpuGenerator {
+    fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError> {
+        inputs.iter().map(|input| self.forward(input)).collect()
+    }
+}

@@ -1,0 +1,176 @@
+//! Chunked synthesis of motion for any length of audio features (DESIGN.md 5).
+//!
+//! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames, hop 30). Its seed
+//! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
+//! mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the previous
+//! chunk's weights 0.8, 0.6, 0.4, 0.2. Past the end of the audio the last feature frame is
+//! repeated and the motion is cut to the audio's length. Then the motion is de-normalised with
+//! the manifest's statistics and optionally smoothed.
+//!
+//! Several seeds for the same audio run as one batch per chunk index, so a GPU generator sees
+//! `B = seeds.len()` chunks per call.
+
+use glam::{Quat, Vec3};
+
+use crate::error::ModelError;
+use crate::filter::{lowpass_frames, CausalSmoother};
+use crate::generator::{ChunkGenerator, ChunkInput};
+use crate::manifest::Manifest;
+use crate::noise::chunk_noise;
+use crate::rotation::rotvec_to_quat;
+use crate::skeleton::{JOINT_COUNT, POSE_DIM};
+use crate::MOTION_FPS;
+
+/// One motion frame: a rotation vector (radians) per model joint.
+pub type Pose = [f32; POSE_DIM];
+
+/// How generated motion is smoothed after de-normalisation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Smoothing {
+    None,
+    /// Zero-phase Butterworth low-pass over the whole motion (files).
+    ZeroPhase {
+        cutoff_hz: f32,
+    },
+    /// Causal Butterworth low-pass, as live input gets it.
+    Causal {
+        cutoff_hz: f32,
+    },
+}
+
+/// Number of chunks needed for `frames` frames.
+pub fn chunk_count(frames: usize, chunk_frames: usize, hop_frames: usize) -> usize {
+    if frames <= chunk_frames {
+        1
+    } else {
+        1 + (frames - chunk_frames).div_ceil(hop_frames)
+    }
+}
+
+/// Weight of the previous chunk at overlap frame `i` of `seed_frames`: 0.8, 0.6, 0.4, 0.2 for 4.
+pub fn crossfade_weight(i: usize, seed_frames: usize) -> f32 {
+    1.0 - (i + 1) as f32 / (seed_frames + 1) as f32
+}
+
+/// Selects the model's features from prosody frames (`[power_db, f0_semitone, voiced_fraction]`)
+/// and normalises them with the manifest's mean/std: `frames x audio_dim` values.
+pub fn normalise_features(
+    manifest: &Manifest,
+    frames: &[[f32; 3]],
+) -> Result<Vec<f32>, ModelError> {
+    let columns = manifest.feature_columns();
+    let (mean, std) = (&manifest.audio.mean, &manifest.audio.std);
+    let mut out = Vec::with_capacity(frames.len() * columns.len());
+    for (t, frame) in frames.iter().enumerate() {
+        for (i, &c) in columns.iter().enumerate() {
+            let v = frame[c];
+            if !v.is_finite() {
+                return Err(ModelError::input(
+                    "audio features",
+                    format!(
+                        "frame {t}, {} is not finite",
+                        manifest.audio.feature_names[i]
+                    ),
+                ));
+            }
+            out.push((v - mean[i]) / std[i]);
+        }
+    }
+    Ok(out)
+}
+
+/// Motion for `features` (20 fps prosody frames), one per seed in `seeds`.
+pub fn synthesize(
+    manifest: &Manifest,
+    generator: &mut dyn ChunkGenerator,
+    features: &[[f32; 3]],
+    seeds: &[u64],
+    smoothing: Smoothing,
+) -> Result<Vec<Vec<Pose>>, ModelError> {
+    let frames = features.len();
+    if frames == 0 || seeds.is_empty() {
+        return Ok(vec![Vec::new(); seeds.len()]);
+    }
+    let arch = &manifest.architecture;
+    let (chunk, seed_frames, hop) = (
+        arch.chunk_frames,
+        arch.seed_frames,
+        manifest.chunk.hop_frames,
+    );
+    let f = arch.audio_dim;
+    let audio = normalise_features(manifest, features)?;
+    let chunks = chunk_count(frames, chunk, hop);
+    let mut timelines = vec![vec![[0.0f32; POSE_DIM]; (chunks - 1) * hop + chunk]; seeds.len()];
+    let mut seed_poses = vec![vec![0.0f32; chunk * POSE_DIM]; seeds.len()];
+    for k in 0..chunks {
+        let window: Vec<f32> = (0..chunk)
+            .flat_map(|t| {
+                let src = (k * hop + t).min(frames - 1);
+                audio[src * f..(src + 1) * f].iter().copied()
+            })
+            .collect();
+        let inputs: Vec<ChunkInput> = seeds
+            .iter()
+            .zip(&seed_poses)
+            .map(|(&seed, poses)| ChunkInput {
+                audio: window.clone(),
+                z: chunk_noise(seed, k as u64, arch.noise_dim),
+                seed: poses.clone(),
+            })
+            .collect();
+        let outputs = generator.generate(&inputs)?;
+        if outputs.len() != seeds.len() || outputs.iter().any(|o| o.len() != chunk * POSE_DIM) {
+            return Err(ModelError::input("generator output", "has the wrong size"));
+        }
+        for ((timeline, out), poses) in timelines.iter_mut().zip(&outputs).zip(&mut seed_poses) {
+            for t in 0..chunk {
+                let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
+                let dst = &mut timeline[k * hop + t];
+                let w_prev = if k > 0 && t < seed_frames {
+                    crossfade_weight(t, seed_frames)
+                } else {
+                    0.0
+                };
+                for (d, v) in dst.iter_mut().zip(frame) {
+                    *d = w_prev * *d + (1.0 - w_prev) * v;
+                }
+            }
+            poses.fill(0.0);
+            poses[..seed_frames * POSE_DIM]
+                .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+        }
+    }
+    let (mean, std) = (&manifest.motion.mean, &manifest.motion.std);
+    Ok(timelines
+        .into_iter()
+        .map(|mut timeline| {
+            timeline.truncate(frames);
+            for pose in &mut timeline {
+                for ((v, m), s) in pose.iter_mut().zip(mean).zip(std) {
+                    *v = *v * s + m;
+                }
+            }
+            smooth(&mut timeline, smoothing);
+            timeline
+        })
+        .collect())
+}
+
+fn smooth(motion: &mut [Pose], smoothing: Smoothing) {
+    let rate_hz = MOTION_FPS as f32;
+    match smoothing {
+        Smoothing::None => {}
+        Smoothing::ZeroPhase { cutoff_hz } => lowpass_frames(motion, cutoff_hz, rate_hz),
+        Smoothing::Causal { cutoff_hz } => {
+            let mut smoother = CausalSmoother::<POSE_DIM>::new(cutoff_hz, rate_hz);
+            for pose in motion.iter_mut() {
+                *pose = smoother.push(pose);
+            }
+        }
+    }
+}
+
+/// The joint rotations of a pose as quaternions, in model joint order.
+pub fn pose_quaternions(pose: &Pose) -> [Quat; JOINT_COUNT] {
+    std::array::from_fn(|j| rotvec_to_quat(Vec3::from_slice(&pose[3 * j..3 * j + 3])))
+}
