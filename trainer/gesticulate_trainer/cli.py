@@ -16,6 +16,7 @@ from collections.abc import Sequence
 COMMAND_MODULES: tuple[str, ...] = (
     "gesticulate_trainer.commands.features",
     "gesticulate_trainer.commands.export",
+    "gesticulate_trainer.commands.synth_corpus",
 )
 
 

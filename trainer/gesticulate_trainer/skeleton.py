@@ -3,9 +3,13 @@
 The facts (names, parents, rest offsets in centimetres, ZXY Euler channels) are copied from the
 corpus' BVH hierarchy and agree with the Rust side (`crates/gesture-model/src/skeleton.rs`). In
 the rest pose every joint rotation is the identity: the figure stands upright along +Y with the
-arms stretched sideways (a T-pose); the left arm extends along -X, the right arm along +X, and
-the face points along +Z. The hands end at the tip of the middle finger (the BVH "End Site" of
-the finger chain, summed into one offset), the head at the top of the head.
+arms stretched sideways (a T-pose); the left arm extends along -X, the right arm along +X.
+
+The figure faces -Z: in the full corpus hierarchy the toes (LeftToeBase, offset z = -8.7 cm)
+and the thumbs point along -Z, and only a figure facing -Z has its left arm at -X in BVH's
+right-handed frame. "Forward" matters to the synthetic gesture generator (hands move to -Z) and
+to retargeting. The hands end at the tip of the middle finger (the BVH "End Site" of the finger
+chain, summed into one offset), the head at the top of the head.
 
 Motion is 36 numbers a frame: for each joint of `MODEL_JOINTS` in order, the rotation vector
 (axis * angle, radians) of its local rotation relative to the rest pose.
@@ -39,6 +43,11 @@ POSE_DIM = 3 * JOINT_COUNT
 
 # The rotation channel order of every joint in the Takeuchi corpus.
 TAKEUCHI_ROTATION_ORDER = "ZXY"
+
+# Unit vectors of the figure's own directions in the BVH frame (see the module docstring).
+FORWARD = (0.0, 0.0, -1.0)
+UP = (0.0, 1.0, 0.0)
+LEFT = (-1.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
