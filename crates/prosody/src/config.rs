@@ -6,7 +6,7 @@ use crate::error::ProsodyError;
 ///
 /// The pitch parameters follow Praat's autocorrelation method ("To Pitch (ac)", Boersma 1993)
 /// so that our F0 agrees with the reference tool researchers use; the floor is lowered from
-/// Praat's 75 Hz to 60 Hz so low male voices (and the 70 Hz test tones) are tracked, while the
+/// Praat's 75 Hz to 65 Hz so low male voices (and 70 Hz tones) are tracked, while the
 /// analysis window stays at 40 ms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProsodyConfig {
@@ -41,7 +41,7 @@ pub struct ProsodyConfig {
 impl Default for ProsodyConfig {
     fn default() -> Self {
         Self {
-            pitch_floor_hz: 60.0,
+            pitch_floor_hz: 65.0,
             pitch_ceiling_hz: 600.0,
             window_s: 0.04,
             voicing_threshold: 0.45,

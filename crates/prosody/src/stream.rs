@@ -16,8 +16,11 @@ use crate::resample::Resampler;
 use crate::viterbi::{Decided, PathSearch};
 use crate::{PitchFrame, HOP_SAMPLES};
 
-/// Smallest reference peak, so that near-silent input is still judged quiet (about -80 dBFS).
-const MIN_REFERENCE_PEAK: f32 = 1e-4;
+/// Smallest reference peak (-20 dBFS). Praat judges quietness against the loudest sample of the
+/// whole sound; a stream starts with only its first samples, so without a floor the background
+/// noise before the first word would count as loud and its hum as voiced. With this floor, frames
+/// whose peak is below about -48 dBFS lean unvoiced even before any speech has been heard.
+const MIN_REFERENCE_PEAK: f32 = 0.1;
 
 /// Streaming prosody extractor: push any number of samples, receive finished 10 ms frames.
 ///

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Sets everything up (scripts/setup.sh) and runs every test of Gesticulate: formatting and lints
+# (rustfmt, clippy -D warnings, ruff), the Rust workspace tests (headless wgpu on lavapipe when
+# no GPU is present), the wasm32 build, and the trainer's pytest suite.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck source=scripts/setup.sh
+source "$ROOT/scripts/setup.sh"
+cd "$ROOT"
+
+step() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
+
+step "rustfmt"
+cargo fmt --all -- --check
+
+step "clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "cargo test (workspace)"
+cargo test --workspace --locked
+
+step "wasm32 build"
+cargo build --locked --target wasm32-unknown-unknown -p prosody -p gesture-model -p bench-wasm
+
+step "trainer: ruff"
+trainer/.venv/bin/ruff check trainer
+trainer/.venv/bin/ruff format --check trainer
+
+step "trainer: pytest"
+cargo build --release --locked -p gesticulate
+export GESTICULATE_BIN="$ROOT/target/release/gesticulate"
+(cd trainer && .venv/bin/python -m pytest -q)
+
+step "all tests passed"
