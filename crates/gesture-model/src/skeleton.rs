@@ -3,7 +3,9 @@
 //! The facts (names, parents, rest offsets in centimetres, ZXY Euler channels) are those of the
 //! corpus' BVH hierarchy. In the rest pose every joint rotation is the identity: the figure
 //! stands upright along +Y with the arms stretched sideways (a T-pose); the left arm extends
-//! along -X, the right arm along +X, and the face points along +Z.
+//! along -X, the right arm along +X, and the figure faces -Z (in the corpus' full hierarchy the
+//! toes and thumbs point along -Z, and only a figure facing -Z has its left at -X in BVH's
+//! right-handed frame).
 //!
 //! Motion is 36 numbers a frame: for each joint of [`MODEL_JOINTS`] in order, the rotation
 //! vector (axis * angle, radians) of its local rotation relative to the rest pose.
@@ -136,7 +138,7 @@ mod tests {
     }
 
     #[test]
-    fn rest_pose_is_a_t_pose_facing_plus_z() {
+    fn rest_pose_is_a_t_pose() {
         let p = rest_positions_cm();
         let left_hand = p[model_joint_index("LeftHand").map_or(0, |i| i + 1)];
         let right_hand = p[model_joint_index("RightHand").map_or(0, |i| i + 1)];
