@@ -17,6 +17,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "gesticulate_trainer.commands.features",
     "gesticulate_trainer.commands.export",
     "gesticulate_trainer.commands.synth_corpus",
+    "gesticulate_trainer.commands.prepare",
 )
 
 
