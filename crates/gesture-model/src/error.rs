@@ -23,6 +23,8 @@ pub enum ModelError {
     Tensor { name: String, reason: String },
     #[error("golden file: {0}")]
     Golden(String),
+    #[error("generator backend: {0}")]
+    Backend(String),
     #[error("input `{what}`: {reason}")]
     Input { what: String, reason: String },
 }

@@ -9,6 +9,7 @@
 //! Everything is normalised units; de-normalisation is [`crate::synth`]'s job.
 
 use crate::error::ModelError;
+use crate::manifest::Architecture;
 use crate::weights::{BiGru, GeneratorWeights, GruDirection, LayerNorm, Linear, LAYER_NORM_EPS};
 
 /// LeakyReLU slope of every hidden layer.
@@ -134,7 +135,7 @@ impl CpuGenerator {
 
     /// Checks the lengths and finiteness of one chunk's inputs.
     pub fn check_input(&self, input: &ChunkInput) -> Result<(), ModelError> {
-        check_input(&self.weights, input)
+        check_input(&self.weights.arch, input)
     }
 
     /// Normalised poses (`frames x 36`) for one chunk.
@@ -174,8 +175,7 @@ impl CpuGenerator {
 }
 
 /// Checks the lengths and finiteness of one chunk's inputs against the architecture.
-pub fn check_input(weights: &GeneratorWeights, input: &ChunkInput) -> Result<(), ModelError> {
-    let a = &weights.arch;
+pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelError> {
     let fields = [
         ("audio", &input.audio, a.chunk_frames * a.audio_dim),
         ("z", &input.z, a.noise_dim),

@@ -115,10 +115,7 @@ pub fn f16_to_f32(bits: u16) -> f32 {
 pub(crate) type TensorMap = BTreeMap<String, (Vec<usize>, Vec<f32>)>;
 
 /// Tensors of a safetensors file by name, widened to f32, after dtype and finiteness checks.
-pub(crate) fn read_tensors(
-    bytes: &[u8],
-    dtype: &str,
-) -> Result<TensorMap, ModelError> {
+pub(crate) fn read_tensors(bytes: &[u8], dtype: &str) -> Result<TensorMap, ModelError> {
     let file =
         SafeTensors::deserialize(bytes).map_err(|e| ModelError::Safetensors(e.to_string()))?;
     let want = match dtype {

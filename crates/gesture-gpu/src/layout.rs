@@ -1,0 +1,185 @@
+//! How the generator's weights and activations are laid out in GPU buffers.
+//!
+//! All weights go into one storage buffer (a single binding per kernel, whatever the number of
+//! tensors), each tensor starting on a 4-float boundary so kernels can read rows as `vec4`.
+//! Forward and reverse GRU tensors are stacked (`[6H x in]`, `[6H]`, ...) so one projection
+//! dispatch and one recurrence dispatch cover both directions. [`Dims`] and [`Layer`] mirror
+//! the WGSL structs of the same names (a test checks the shaders agree with each other).
+
+use bytemuck::{Pod, Zeroable};
+use gesture_model::weights::{BiGru, GeneratorWeights};
+
+use crate::error::GpuError;
+
+/// Widest hidden layer the kernels support (their workgroup size).
+pub const MAX_HIDDEN: usize = 256;
+
+/// The `Dims` uniform of every generator shader; offsets are in floats.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct Dims {
+    pub batch: u32,
+    pub frames: u32,
+    pub audio_dim: u32,
+    pub noise_dim: u32,
+    pub audio_hidden: u32,
+    pub audio_out: u32,
+    pub noise_hidden: u32,
+    pub noise_out: u32,
+    pub pose_dim: u32,
+    pub gru_in: u32,
+    pub hidden: u32,
+    pub out_hidden: u32,
+    pub a1_w: u32,
+    pub a1_b: u32,
+    pub a2_w: u32,
+    pub a2_b: u32,
+    pub n1_w: u32,
+    pub n1_b: u32,
+    pub n2_w: u32,
+    pub n2_b: u32,
+    pub o1_w: u32,
+    pub o1_b: u32,
+    pub o2_w: u32,
+    pub o2_b: u32,
+    pub in_audio: u32,
+    pub in_z: u32,
+    pub in_seed: u32,
+    pub _pad0: u32,
+}
+
+/// The `Layer` uniform of one bi-GRU layer and the LayerNorm after it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct Layer {
+    pub in_width: u32,
+    pub w_ih: u32,
+    pub b_ih: u32,
+    pub w_hh: u32,
+    pub b_hh: u32,
+    pub gamma: u32,
+    pub beta: u32,
+    pub _pad0: u32,
+}
+
+/// Packed weights and the offsets of each tensor.
+pub struct PackedWeights {
+    pub data: Vec<f32>,
+    pub dims: Dims,
+    pub layers: [Layer; 2],
+}
+
+fn push(data: &mut Vec<f32>, values: &[f32]) -> u32 {
+    let offset = data.len() as u32;
+    data.extend_from_slice(values);
+    data.resize(data.len().next_multiple_of(4), 0.0);
+    offset
+}
+
+fn push_pair(data: &mut Vec<f32>, a: &[f32], b: &[f32]) -> u32 {
+    let offset = push(data, a);
+    data.truncate(offset as usize + a.len());
+    push(data, b);
+    offset
+}
+
+fn pack_layer(data: &mut Vec<f32>, gru: &BiGru, gamma: &[f32], beta: &[f32]) -> Layer {
+    Layer {
+        in_width: gru.input as u32,
+        w_ih: push_pair(data, &gru.forward.w_ih, &gru.reverse.w_ih),
+        b_ih: push_pair(data, &gru.forward.b_ih, &gru.reverse.b_ih),
+        w_hh: push_pair(data, &gru.forward.w_hh, &gru.reverse.w_hh),
+        b_hh: push_pair(data, &gru.forward.b_hh, &gru.reverse.b_hh),
+        gamma: push(data, gamma),
+        beta: push(data, beta),
+        _pad0: 0,
+    }
+}
+
+/// Checks that the kernels can run this architecture (vec4 rows, workgroup-sized layers).
+pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
+    let a = &w.arch;
+    for (name, width) in [
+        ("gru input", a.gru_input()),
+        ("gru_hidden", a.gru_hidden),
+        ("out_hidden", a.out_hidden),
+    ] {
+        if width % 4 != 0 {
+            return Err(GpuError::Unsupported(format!(
+                "{name} {width} is not a multiple of 4"
+            )));
+        }
+    }
+    if a.gru_hidden > MAX_HIDDEN || a.out_hidden > MAX_HIDDEN || a.pose_dim > MAX_HIDDEN {
+        return Err(GpuError::Unsupported(format!(
+            "layers wider than {MAX_HIDDEN}"
+        )));
+    }
+    Ok(())
+}
+
+/// Packs the weights; `max_batch` sizes the input regions whose offsets go into [`Dims`].
+pub fn pack(w: &GeneratorWeights, max_batch: usize) -> Result<PackedWeights, GpuError> {
+    check_supported(w)?;
+    let a = &w.arch;
+    let mut data = Vec::new();
+    let mut dims = Dims {
+        batch: 0,
+        frames: a.chunk_frames as u32,
+        audio_dim: a.audio_dim as u32,
+        noise_dim: a.noise_dim as u32,
+        audio_hidden: a.audio_hidden as u32,
+        audio_out: a.audio_out as u32,
+        noise_hidden: a.noise_hidden as u32,
+        noise_out: a.noise_out as u32,
+        pose_dim: a.pose_dim as u32,
+        gru_in: a.gru_input() as u32,
+        hidden: a.gru_hidden as u32,
+        out_hidden: a.out_hidden as u32,
+        ..Dims::default()
+    };
+    dims.a1_w = push(&mut data, &w.audio1.weight);
+    dims.a1_b = push(&mut data, &w.audio1.bias);
+    dims.a2_w = push(&mut data, &w.audio2.weight);
+    dims.a2_b = push(&mut data, &w.audio2.bias);
+    dims.n1_w = push(&mut data, &w.noise1.weight);
+    dims.n1_b = push(&mut data, &w.noise1.bias);
+    dims.n2_w = push(&mut data, &w.noise2.weight);
+    dims.n2_b = push(&mut data, &w.noise2.bias);
+    dims.o1_w = push(&mut data, &w.out1.weight);
+    dims.o1_b = push(&mut data, &w.out1.bias);
+    dims.o2_w = push(&mut data, &w.out2.weight);
+    dims.o2_b = push(&mut data, &w.out2.bias);
+    let layers = [
+        pack_layer(&mut data, &w.gru1, &w.norm1.gamma, &w.norm1.beta),
+        pack_layer(&mut data, &w.gru2, &w.norm2.gamma, &w.norm2.beta),
+    ];
+    let inputs = input_layout(w, max_batch);
+    dims.in_audio = inputs.audio as u32;
+    dims.in_z = inputs.z as u32;
+    dims.in_seed = inputs.seed as u32;
+    Ok(PackedWeights { data, dims, layers })
+}
+
+/// Offsets (floats) of the three input regions and the total length.
+#[derive(Debug, Clone, Copy)]
+pub struct InputLayout {
+    pub audio: usize,
+    pub z: usize,
+    pub seed: usize,
+    pub len: usize,
+}
+
+pub fn input_layout(w: &GeneratorWeights, max_batch: usize) -> InputLayout {
+    let a = &w.arch;
+    let audio = 0;
+    let z = (max_batch * a.chunk_frames * a.audio_dim).next_multiple_of(4);
+    let seed = z + (max_batch * a.noise_dim).next_multiple_of(4);
+    let len = seed + max_batch * a.chunk_frames * a.pose_dim;
+    InputLayout {
+        audio,
+        z,
+        seed,
+        len,
+    }
+}

@@ -1,0 +1,337 @@
+//! The Gesticulate generator (DESIGN.md 5) as WGSL compute shaders on wgpu.
+//!
+//! The caller owns the device and queue ([`GpuGenerator::new`] takes them), so the web app, the
+//! CLI and the tests share one code path. Weights are uploaded once; every buffer, bind group
+//! and pipeline is created in `new`, none afterwards. A call to [`GpuGenerator::run`] processes
+//! a batch of up to `max_batch` chunks (several seeds, or any chunks whose seed poses are known)
+//! in one submission of [`DISPATCHES_PER_BATCH`] dispatches:
+//!
+//! 1. `generator_input.wgsl`: audio and noise MLPs and the seed poses into GRU-1 input frames;
+//! 2. `gru_project.wgsl`: GRU-1 input projections of all frames and both directions;
+//! 3. `gru_recurrent.wgsl`: GRU-1 recurrence, one workgroup per (direction, chunk);
+//! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
+//! 5. - 7. the same three for GRU-2;
+//! 8. `generator_output.wgsl`: output MLP.
+//!
+//! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us and
+//! a `workgroupBarrier` much more than the arithmetic around it, so kernels are one invocation
+//! per output row with `vec4` loads, and barriers are used only where the data dependence
+//! demands (the recurrence: 2 per step; the LayerNorm reduction). The same kernels give real
+//! GPUs hundreds to thousands of invocations per dispatch. Batching multiplies the work per
+//! dispatch without adding dispatches.
+
+mod device;
+mod error;
+pub mod layout;
+
+use std::sync::mpsc;
+
+use gesture_model::generator::check_input;
+use gesture_model::manifest::Architecture;
+use gesture_model::weights::GeneratorWeights;
+use gesture_model::{ChunkGenerator, ChunkInput, ModelError};
+use wgpu::util::DeviceExt;
+
+pub use device::{headless_device, HeadlessDevice};
+pub use error::GpuError;
+use layout::{input_layout, pack, Dims, InputLayout};
+
+/// Compute dispatches per batch of chunks (whatever the batch size).
+pub const DISPATCHES_PER_BATCH: u32 = 8;
+
+/// WGSL sources of the generator's kernels.
+pub mod shaders {
+    pub const INPUT: &str = include_str!("../../../shaders/generator_input.wgsl");
+    pub const PROJECT: &str = include_str!("../../../shaders/gru_project.wgsl");
+    pub const RECURRENT: &str = include_str!("../../../shaders/gru_recurrent.wgsl");
+    pub const LAYER_NORM: &str = include_str!("../../../shaders/layer_norm.wgsl");
+    pub const OUTPUT: &str = include_str!("../../../shaders/generator_output.wgsl");
+    /// All of them, with their file names.
+    pub const ALL: [(&str, &str); 5] = [
+        ("generator_input.wgsl", INPUT),
+        ("gru_project.wgsl", PROJECT),
+        ("gru_recurrent.wgsl", RECURRENT),
+        ("layer_norm.wgsl", LAYER_NORM),
+        ("generator_output.wgsl", OUTPUT),
+    ];
+}
+
+/// One dispatch: its pipeline, bindings and grid `(x, y * batch, 1)`.
+struct Stage {
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+    /// Workgroups along x, and along y per chunk of the batch.
+    x: u32,
+    y_per_chunk: u32,
+}
+
+/// The generator on the GPU.
+pub struct GpuGenerator {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    arch: Architecture,
+    max_batch: usize,
+    dims: Dims,
+    inputs_layout: InputLayout,
+    dims_buffer: wgpu::Buffer,
+    inputs: wgpu::Buffer,
+    poses: wgpu::Buffer,
+    staging: wgpu::Buffer,
+    stages: Vec<Stage>,
+}
+
+fn storage(
+    device: &wgpu::Device,
+    label: &str,
+    floats: usize,
+    extra: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: (floats.max(4) * 4) as u64,
+        usage: wgpu::BufferUsages::STORAGE | extra,
+        mapped_at_creation: false,
+    })
+}
+
+impl GpuGenerator {
+    /// Uploads the weights and creates every buffer and pipeline for batches of up to
+    /// `max_batch` chunks.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        weights: &GeneratorWeights,
+        max_batch: usize,
+    ) -> Result<Self, GpuError> {
+        let max_batch = max_batch.max(1);
+        let packed = pack(weights, max_batch)?;
+        let a = &weights.arch;
+        let (t, h) = (a.chunk_frames, a.gru_hidden);
+        let weight_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("generator weights"),
+            contents: bytemuck::cast_slice(&packed.data),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let uniform = |label: &str, bytes: &[u8]| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
+        };
+        let dims_buffer = uniform("generator dims", bytemuck::bytes_of(&packed.dims));
+        let layer_buffers = packed
+            .layers
+            .map(|l| uniform("generator layer", bytemuck::bytes_of(&l)));
+        let inputs_layout = input_layout(weights, max_batch);
+        let copy_dst = wgpu::BufferUsages::COPY_DST;
+        let none = wgpu::BufferUsages::empty();
+        let inputs = storage(device, "generator inputs", inputs_layout.len, copy_dst);
+        let x0 = storage(device, "gru1 input", max_batch * t * a.gru_input(), none);
+        let g = storage(device, "gru input projections", max_batch * t * 6 * h, none);
+        let hid = storage(device, "gru outputs", max_batch * 2 * t * h, none);
+        let xn = storage(device, "normalised gru outputs", max_batch * t * h, none);
+        let pose_floats = max_batch * t * a.pose_dim;
+        let poses = storage(device, "poses", pose_floats, wgpu::BufferUsages::COPY_SRC);
+        let staging = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("poses readback"),
+            size: (pose_floats * 4) as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+
+        let module = |label: &str, source: &str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        };
+        let pipeline = |label: &str, source: &str| {
+            let module = module(label, source);
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let input_pipeline = pipeline("generator_input", shaders::INPUT);
+        let project_pipeline = pipeline("gru_project", shaders::PROJECT);
+        let recurrent_pipeline = pipeline("gru_recurrent", shaders::RECURRENT);
+        let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
+        let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
+
+        let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
+            let layout = pipeline.get_bind_group_layout(0);
+            let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &layout,
+                entries: &entries,
+            })
+        };
+        let rows_groups = (6 * h).div_ceil(64) as u32;
+        let mut stages = vec![Stage {
+            bind_group: bind(
+                &input_pipeline,
+                &[&dims_buffer, &weight_buffer, &inputs, &x0],
+            ),
+            pipeline: input_pipeline,
+            x: a.gru_input().div_ceil(64) as u32,
+            y_per_chunk: t as u32,
+        }];
+        for (layer, layer_input) in layer_buffers.iter().zip([&x0, &xn]) {
+            stages.push(Stage {
+                bind_group: bind(
+                    &project_pipeline,
+                    &[&dims_buffer, &weight_buffer, layer, layer_input, &g],
+                ),
+                pipeline: project_pipeline.clone(),
+                x: rows_groups,
+                y_per_chunk: t as u32,
+            });
+            stages.push(Stage {
+                bind_group: bind(
+                    &recurrent_pipeline,
+                    &[&dims_buffer, &weight_buffer, layer, &g, &hid],
+                ),
+                pipeline: recurrent_pipeline.clone(),
+                x: 2, // directions
+                y_per_chunk: 1,
+            });
+            stages.push(Stage {
+                bind_group: bind(
+                    &norm_pipeline,
+                    &[&dims_buffer, &weight_buffer, layer, &hid, &xn],
+                ),
+                pipeline: norm_pipeline.clone(),
+                x: 1,
+                y_per_chunk: 1,
+            });
+        }
+        stages.push(Stage {
+            bind_group: bind(
+                &output_pipeline,
+                &[&dims_buffer, &weight_buffer, &xn, &poses],
+            ),
+            pipeline: output_pipeline,
+            x: t as u32, // frames
+            y_per_chunk: 1,
+        });
+        debug_assert_eq!(stages.len() as u32, DISPATCHES_PER_BATCH);
+        Ok(Self {
+            device: device.clone(),
+            queue: queue.clone(),
+            arch: weights.arch,
+            max_batch,
+            dims: packed.dims,
+            inputs_layout,
+            dims_buffer,
+            inputs,
+            poses,
+            staging,
+            stages,
+        })
+    }
+
+    /// Largest batch one submission takes; [`GpuGenerator::run`] splits larger ones.
+    pub fn max_batch(&self) -> usize {
+        self.max_batch
+    }
+
+    /// Normalised poses (`frames x 36` each) for a batch of chunks.
+    pub fn run(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
+        let mut out = Vec::with_capacity(inputs.len());
+        for batch in inputs.chunks(self.max_batch) {
+            out.extend(self.run_batch(batch)?);
+        }
+        Ok(out)
+    }
+
+    fn run_batch(&mut self, batch: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
+        let a = self.arch;
+        for input in batch {
+            check_input(&a, input)?;
+        }
+        let n = batch.len();
+        let mut data = vec![0.0f32; self.inputs_layout.len];
+        for (i, input) in batch.iter().enumerate() {
+            let audio = self.inputs_layout.audio + i * a.chunk_frames * a.audio_dim;
+            data[audio..audio + input.audio.len()].copy_from_slice(&input.audio);
+            let z = self.inputs_layout.z + i * a.noise_dim;
+            data[z..z + input.z.len()].copy_from_slice(&input.z);
+            let seed = self.inputs_layout.seed + i * a.chunk_frames * a.pose_dim;
+            data[seed..seed + input.seed.len()].copy_from_slice(&input.seed);
+        }
+        self.queue
+            .write_buffer(&self.inputs, 0, bytemuck::cast_slice(&data));
+        let dims = Dims {
+            batch: n as u32,
+            ..self.dims
+        };
+        self.queue
+            .write_buffer(&self.dims_buffer, 0, bytemuck::bytes_of(&dims));
+
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("generator"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("generator"),
+                timestamp_writes: None,
+            });
+            for stage in &self.stages {
+                pass.set_pipeline(&stage.pipeline);
+                pass.set_bind_group(0, &stage.bind_group, &[]);
+                pass.dispatch_workgroups(stage.x, stage.y_per_chunk * n as u32, 1);
+            }
+        }
+        let floats = n * a.chunk_frames * a.pose_dim;
+        let bytes = (floats * 4) as u64;
+        encoder.copy_buffer_to_buffer(&self.poses, 0, &self.staging, 0, bytes);
+        self.queue.submit([encoder.finish()]);
+
+        let slice = self.staging.slice(..bytes);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            let _ = tx.send(result);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let values: Vec<f32> = {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
+            bytemuck::cast_slice(&view).to_vec()
+        };
+        self.staging.unmap();
+        Ok(values
+            .chunks(a.chunk_frames * a.pose_dim)
+            .map(<[f32]>::to_vec)
+            .collect())
+    }
+}
+
+impl ChunkGenerator for GpuGenerator {
+    fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError> {
+        self.run(inputs).map_err(|e| match e {
+            GpuError::Model(m) => m,
+            other => ModelError::Backend(other.to_string()),
+        })
+    }
+}

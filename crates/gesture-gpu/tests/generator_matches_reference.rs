@@ -1,0 +1,157 @@
+//! The WGSL generator against the CPU reference and the trainer's golden outputs, on whatever
+//! adapter the environment gives (lavapipe in CI: `WGPU_BACKEND=vulkan` and
+//! `VK_ICD_FILENAMES=.../lvp_icd.x86_64.json`), with validation layers on.
+//!
+//! Without an adapter the tests skip with a message, unless `GESTICULATE_REQUIRE_GPU=1`.
+
+use std::path::PathBuf;
+
+use gesture_gpu::{headless_device, GpuGenerator, HeadlessDevice};
+use gesture_model::golden::Golden;
+use gesture_model::noise::chunk_noise;
+use gesture_model::{ChunkInput, CpuGenerator, Model};
+
+/// Largest allowed |GPU - reference| per element, normalised units.
+const GPU_TOLERANCE: f32 = 1e-4;
+
+fn device() -> Option<HeadlessDevice> {
+    match headless_device(true) {
+        Ok(device) => {
+            eprintln!("adapter: {} ({:?})", device.info.name, device.info.backend);
+            Some(device)
+        }
+        Err(error) if std::env::var("GESTICULATE_REQUIRE_GPU").as_deref() != Ok("1") => {
+            eprintln!("skipping: {error}");
+            None
+        }
+        Err(error) => panic!("GESTICULATE_REQUIRE_GPU=1 but {error}"),
+    }
+}
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../gesture-model/tests/data")
+        .join(name)
+}
+
+fn golden(name: &str) -> Golden {
+    let bytes = std::fs::read(data(name)).expect("golden file present");
+    Golden::from_bytes(&bytes).expect("golden parses")
+}
+
+fn max_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f32::max)
+}
+
+/// Inputs with varied audio, z and seeds, deterministic in `k`.
+fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
+    let a = model.manifest.architecture;
+    (0..count)
+        .map(|k| ChunkInput {
+            audio: chunk_noise(100 + k as u64, 0, a.chunk_frames * a.audio_dim),
+            z: chunk_noise(200 + k as u64, 0, a.noise_dim),
+            seed: {
+                let mut seed = chunk_noise(300 + k as u64, 0, a.chunk_frames * a.pose_dim);
+                seed[a.seed_frames * a.pose_dim..].fill(0.0);
+                seed
+            },
+        })
+        .collect()
+}
+
+fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
+    let Some(gpu) = device() else { return };
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, max_batch).expect("supported");
+    let inputs = inputs(model, batch);
+    let cpu = CpuGenerator::new(model.weights.clone());
+    let want: Vec<Vec<f32>> = inputs
+        .iter()
+        .map(|i| cpu.forward(i).expect("valid"))
+        .collect();
+    let got = generator.run(&inputs).expect("runs");
+    let diff = max_diff(&got, &want);
+    eprintln!("batch {batch} (max {max_batch}): max |GPU - CPU| = {diff:e}");
+    assert!(
+        diff <= GPU_TOLERANCE,
+        "GPU differs from the CPU reference by {diff}"
+    );
+}
+
+#[test]
+fn tiny_batch_1_matches_reference() {
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    check_against_reference(&model, 1, 1);
+}
+
+#[test]
+fn tiny_batch_5_split_over_batches_of_2_matches_reference() {
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    check_against_reference(&model, 5, 2);
+}
+
+#[test]
+fn bundled_batch_1_and_3_match_reference() {
+    let model = Model::bundled().expect("bundled model");
+    check_against_reference(&model, 1, 3);
+    check_against_reference(&model, 3, 3);
+}
+
+#[test]
+fn bundled_matches_pytorch_golden() {
+    let Some(gpu) = device() else { return };
+    for (model, golden) in [
+        (
+            Model::bundled().expect("bundled"),
+            golden("default.golden.safetensors"),
+        ),
+        (
+            Model::load(&data("tiny.json")).expect("tiny"),
+            golden("tiny.golden.safetensors"),
+        ),
+    ] {
+        let mut generator =
+            GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 8).expect("supported");
+        let got = generator.run(&golden.inputs).expect("runs");
+        let diff = max_diff(&got, &golden.outputs);
+        eprintln!("max |GPU - PyTorch| = {diff:e}");
+        assert!(diff <= GPU_TOLERANCE, "GPU differs from PyTorch by {diff}");
+    }
+}
+
+#[test]
+fn batch_items_do_not_interfere_and_repeat_exactly() {
+    let Some(gpu) = device() else { return };
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 4).expect("supported");
+    let inputs = inputs(&model, 4);
+    let together = generator.run(&inputs).expect("runs");
+    let alone = generator.run(&inputs[2..3]).expect("runs");
+    assert_eq!(
+        together[2], alone[0],
+        "a chunk's output depends on its batch neighbours"
+    );
+    assert_ne!(together[0], together[1]);
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let Some(gpu) = device() else { return };
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 2).expect("supported");
+    let mut bad = inputs(&model, 1);
+    bad[0].z.pop();
+    assert!(generator.run(&bad).is_err());
+    let mut nan = inputs(&model, 1);
+    nan[0].audio[5] = f32::NAN;
+    assert!(generator.run(&nan).is_err());
+}
