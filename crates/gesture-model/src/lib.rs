@@ -2,11 +2,13 @@
 //!
 //! - [`skeleton`]: the 12 joints the model drives, on the Takeuchi et al. 2017 BVH skeleton;
 //! - [`rotation`]: rotation vectors (axis * angle) and quaternions;
+//! - [`bvh`]: reading any BVH file into model motion, writing motion as Takeuchi BVH;
 //! - [`manifest`], [`weights`], [`model`]: the weights contract (DESIGN.md 7), strictly checked;
 //! - [`generator`]: the CPU reference generator (DESIGN.md 5), the ground truth for GPU paths;
 //! - [`synth`], [`noise`], [`filter`]: chunked synthesis of any length, seeded noise, smoothing;
 //! - [`golden`]: the trainer's golden outputs that the generators are tested against.
 
+pub mod bvh;
 pub mod error;
 pub mod filter;
 pub mod generator;
