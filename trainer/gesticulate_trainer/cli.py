@@ -18,6 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "gesticulate_trainer.commands.export",
     "gesticulate_trainer.commands.synth_corpus",
     "gesticulate_trainer.commands.prepare",
+    "gesticulate_trainer.commands.inspect",
 )
 
 

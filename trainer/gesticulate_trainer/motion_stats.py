@@ -103,10 +103,23 @@ class MotionStats:
         ]
 
 
-def motion_stats(
+@dataclass(frozen=True)
+class FrameMeasures:
+    """Per-frame measures of one file, which `summarise` pools over any number of files."""
+
+    speed_cm_s: np.ndarray
+    voiced: np.ndarray
+    silence: np.ndarray
+    peaks: int
+    apexes: int
+    offsets_s: np.ndarray
+    chance_hits: float  # expected peaks within 100 ms of an apex at random peak times
+
+
+def frame_measures(
     rotvecs: np.ndarray, features: np.ndarray, rng: np.random.Generator | None = None
-) -> MotionStats:
-    """Statistics of (frames, 12, 3) 20 fps motion against its (frames', 3) model features.
+) -> FrameMeasures:
+    """Measures of (frames, 12, 3) 20 fps motion against its (frames', 3) model features.
 
     Both are cut to the shorter length.
     """
@@ -118,46 +131,69 @@ def motion_stats(
     speech = prosody.speech
     voiced = speech & (features[:, VOICED_COL] >= 0.5)
     margin = int(round(SILENCE_MARGIN_S * FPS))
-    silence = (
-        ~binary_dilation(speech, structure=np.ones(2 * margin + 1))
-        if speech.any()
-        else (np.ones(n, dtype=bool))
-    )
-    still = speed < STILL_SPEED_CM_S
+    if speech.any():
+        silence = ~binary_dilation(speech, structure=np.ones(2 * margin + 1))
+    else:
+        silence = np.ones(n, dtype=bool)
     peaks = prosody.peaks
     apexes = apex_frames(speed)
-    offsets = _offsets_s(peaks, apexes)
     speech_frames = np.flatnonzero(speech)
     chance = []
     for _ in range(20):
         if speech_frames.size == 0 or peaks.size == 0:
             break
         fake = np.sort(rng.choice(speech_frames, size=len(peaks)))
-        off = _offsets_s(fake, apexes)
-        chance.append(np.sum(np.abs(off) <= 0.1) / len(peaks))
+        chance.append(np.sum(np.abs(_offsets_s(fake, apexes)) <= 0.1))
+    return FrameMeasures(
+        speed_cm_s=speed,
+        voiced=voiced,
+        silence=silence,
+        peaks=int(len(peaks)),
+        apexes=int(len(apexes)),
+        offsets_s=_offsets_s(peaks, apexes),
+        chance_hits=float(np.mean(chance)) if chance else 0.0,
+    )
+
+
+def summarise(measures: list[FrameMeasures]) -> MotionStats:
+    """Statistics pooled over files (frames, peaks and apexes of all files together)."""
+    speed = np.concatenate([m.speed_cm_s for m in measures]) if measures else np.zeros(0)
+    voiced = np.concatenate([m.voiced for m in measures]) if measures else np.zeros(0, bool)
+    silence = np.concatenate([m.silence for m in measures]) if measures else np.zeros(0, bool)
+    offsets = np.concatenate([m.offsets_s for m in measures]) if measures else np.zeros(0)
+    peaks = sum(m.peaks for m in measures)
+    still = speed < STILL_SPEED_CM_S
+    nan = float("nan")
 
     def frac(mask: np.ndarray) -> float:
-        return float(still[mask].mean()) if mask.any() else float("nan")
+        return float(still[mask].mean()) if mask.any() else nan
 
     def mean(mask: np.ndarray) -> float:
-        return float(speed[mask].mean()) if mask.any() else float("nan")
+        return float(speed[mask].mean()) if mask.any() else nan
 
     return MotionStats(
-        frames=n,
+        frames=int(len(speed)),
         speed_percentiles_cm_s={
-            str(q): float(np.percentile(speed, q)) if n else float("nan") for q in (10, 50, 90, 99)
+            str(q): float(np.percentile(speed, q)) if len(speed) else nan for q in (10, 50, 90, 99)
         },
         still_fraction_voiced=frac(voiced),
         still_fraction_silence=frac(silence),
         silence_frames=int(silence.sum()),
         mean_speed_voiced_cm_s=mean(voiced),
         mean_speed_silence_cm_s=mean(silence),
-        peaks=int(len(peaks)),
-        apexes=int(len(apexes)),
-        peaks_with_apex_fraction=float(len(offsets) / len(peaks)) if len(peaks) else float("nan"),
-        median_abs_offset_s=float(np.median(np.abs(offsets))) if offsets.size else float("nan"),
-        within_100ms_fraction=(
-            float(np.sum(np.abs(offsets) <= 0.1) / len(peaks)) if len(peaks) else float("nan")
+        peaks=int(peaks),
+        apexes=int(sum(m.apexes for m in measures)),
+        peaks_with_apex_fraction=float(len(offsets) / peaks) if peaks else nan,
+        median_abs_offset_s=float(np.median(np.abs(offsets))) if offsets.size else nan,
+        within_100ms_fraction=float(np.sum(np.abs(offsets) <= 0.1) / peaks) if peaks else nan,
+        chance_within_100ms_fraction=(
+            float(sum(m.chance_hits for m in measures) / peaks) if peaks else nan
         ),
-        chance_within_100ms_fraction=float(np.mean(chance)) if chance else float("nan"),
     )
+
+
+def motion_stats(
+    rotvecs: np.ndarray, features: np.ndarray, rng: np.random.Generator | None = None
+) -> MotionStats:
+    """Statistics of one file's 20 fps motion against its model features."""
+    return summarise([frame_measures(rotvecs, features, rng)])

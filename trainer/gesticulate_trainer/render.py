@@ -162,6 +162,7 @@ def timeline(
         if peaks is not None:
             for p in peaks:
                 ax2.axvline(p / FPS, color="#2ca02c", lw=0.6, alpha=0.7)
+    axes[-1, 0].set_xlim(0.0, len(speed_cm_s) / FPS)
     axes[-1, 0].set_xlabel("time s", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)

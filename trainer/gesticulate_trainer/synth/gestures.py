@@ -334,6 +334,7 @@ class _Planner:
                 "elbow": float(self.rng.uniform(45, 65)),
                 "pronation": -60.0,
                 "wrist": -10.0,
+                "shrug": float(self.rng.uniform(2, 6)),
             },
         )
         # A slightly asymmetric right arm looks less robotic.
@@ -365,6 +366,7 @@ class _Planner:
                 "twist": float(self.rng.uniform(-10, 10)),
                 "elbow": float(self.rng.uniform(8, 25)),
                 "wrist": float(self.rng.uniform(-5, 10)),
+                "shrug": float(self.rng.uniform(2, 5)),
             },
         )
         toward = 1.0 if side == "L" else -1.0  # positive twist and yaw turn to the left
@@ -503,6 +505,8 @@ def idle_motion(times_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         "L_raise": 0.6,
         "L_front": 0.8,
         "L_elbow": 1.0,
+        "L_shrug": 0.3,
+        "R_shrug": 0.3,
         "R_raise": 0.6,
         "R_front": 0.8,
         "R_elbow": 1.0,

@@ -1,0 +1,61 @@
+"""`inspect`: pictures and statistics of a BVH file or a corpus folder."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gesticulate_trainer.cli import main
+from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
+from gesticulate_trainer.synth import speech
+from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
+
+MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
+PNG_MAGIC = b"\x89PNG"
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    try:
+        find_gesticulate_binary()
+    except FeatureExtractionError as error:
+        pytest.skip(str(error))
+    if not speech.espeak_available():
+        pytest.skip("espeak-ng is not installed")
+    out = tmp_path_factory.mktemp("corpus")
+    build_corpus(out, CorpusConfig(minutes=0.3, seed=2, takes=1), progress=False)
+    return out
+
+
+def test_file_statistics_and_pictures(corpus, tmp_path, capsys):
+    strip, timeline, report = tmp_path / "s.png", tmp_path / "t.png", tmp_path / "r.json"
+    args = ["inspect", str(corpus / "gesture00001.bvh"), "--strip", str(strip)]
+    args += ["--timeline", str(timeline), "--json", str(report), "--frames", "6"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "still frames" in out and "prosodic peaks" in out and "gesture units" in out
+    assert strip.read_bytes()[:4] == PNG_MAGIC and timeline.read_bytes()[:4] == PNG_MAGIC
+    stats = json.loads(report.read_text())["stats"]
+    assert stats["still_fraction_silence"] > 0.9
+    assert stats["frames"] > 100
+
+
+def test_folder_statistics(corpus, capsys):
+    assert main(["inspect", str(corpus)]) == 0
+    out = capsys.readouterr().out
+    assert "gesture units per family" in out and "labelled apex - peak" in out
+
+
+def test_any_bvh_can_be_drawn(tmp_path, capsys):
+    path = MOTION_DIR / "cmu_pirouette.bvh"
+    if not path.is_file():
+        pytest.skip(f"test asset {path} is absent")
+    gif = tmp_path / "a.gif"
+    assert main(["inspect", str(path), "--gif", str(gif), "--seconds", "0.3"]) == 0
+    assert gif.read_bytes()[:3] == b"GIF"
+    assert "no model statistics" in capsys.readouterr().out
+
+
+def test_missing_path_is_a_clear_error(tmp_path, capsys):
+    assert main(["inspect", str(tmp_path / "nope.bvh")]) == 1
+    assert "nope.bvh: no such file or folder" in capsys.readouterr().err
