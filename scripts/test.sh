@@ -28,8 +28,9 @@ trainer/.venv/bin/ruff check trainer
 trainer/.venv/bin/ruff format --check trainer
 
 step "trainer: pytest"
-cargo build --release --locked -p gesticulate
-export GESTICULATE_BIN="$ROOT/target/release/gesticulate"
+# The trainer gets its audio features from the Rust program; the tests above built it.
+cargo build --locked -p gesticulate
+export GESTICULATE_BIN="$ROOT/target/debug/gesticulate"
 (cd trainer && .venv/bin/python -m pytest -q)
 
 step "all tests passed"
