@@ -295,39 +295,95 @@ def write_bvh(path: Path, bvh: Bvh) -> None:
     Path(path).write_text(format_bvh(bvh), encoding="utf-8")
 
 
-def check_model_joints(bvh: Bvh) -> list[int]:
-    """Indices in `bvh.joints` of the 12 model joints, checking names, parents and channels."""
-    by_name = {j.name: i for i, j in enumerate(bvh.joints)}
-    missing = [name for name in skeleton.MODEL_JOINTS if name not in by_name]
+# Other names the model joints go by in common BVH files (lower case, without namespace
+# prefixes), the same table as the Rust reader's (crates/gesture-model/src/bvh.rs).
+ALIASES: tuple[tuple[str, ...], ...] = (
+    ("spine", "abdomen", "spine0", "b_spine0", "lowerback"),
+    ("spine1", "chest", "spine2", "b_spine1", "upperback", "thorax"),
+    ("neck", "neck1", "b_neck0", "lowerneck"),
+    ("head", "b_head"),
+    ("leftshoulder", "lcollar", "leftcollar", "lclavicle", "b_l_shoulder"),
+    ("leftarm", "lshldr", "leftupperarm", "lhumerus", "b_l_arm"),
+    ("leftforearm", "lforearm", "leftlowerarm", "lradius", "b_l_forearm"),
+    ("lefthand", "lhand", "lwrist", "b_l_wrist"),
+    ("rightshoulder", "rcollar", "rightcollar", "rclavicle", "b_r_shoulder"),
+    ("rightarm", "rshldr", "rightupperarm", "rhumerus", "b_r_arm"),
+    ("rightforearm", "rforearm", "rightlowerarm", "rradius", "b_r_forearm"),
+    ("righthand", "rhand", "rwrist", "b_r_wrist"),
+)
+
+
+def _normalised(name: str) -> str:
+    """`mixamorig:LeftArm` -> `leftarm`."""
+    return name.replace("|", ":").rsplit(":", 1)[-1].lower()
+
+
+def map_model_joints(bvh: Bvh) -> list[int]:
+    """Index in `bvh.joints` of each model joint: its exact name first, then an alias.
+
+    Every model joint must be found, with three rotation channels; the error names the file
+    and the joints that are missing.
+    """
+    names = [_normalised(j.name) for j in bvh.joints]
+    sources: list[int | None] = []
+    for model_name, aliases in zip(skeleton.MODEL_JOINTS, ALIASES, strict=True):
+        candidates = (model_name.lower(), *aliases)
+        found = next((names.index(c) for c in candidates if c in names), None)
+        # An alias may pick a joint already taken by the exact name of another model joint.
+        sources.append(None if found in sources else found)
+    missing = [n for n, s in zip(skeleton.MODEL_JOINTS, sources, strict=True) if s is None]
     if missing:
         raise BvhError(f"{bvh.source}: joints missing from the skeleton: {', '.join(missing)}")
-    out = []
-    for name in skeleton.MODEL_JOINTS:
-        i = by_name[name]
+    out = [int(s) for s in sources if s is not None]
+    for name, i in zip(skeleton.MODEL_JOINTS, out, strict=True):
         joint = bvh.joints[i]
-        want_parent = skeleton.SKELETON[skeleton.SKELETON_INDEX[name]].parent
-        want_parent_name = skeleton.SKELETON[want_parent].name
-        have_parent = bvh.joints[joint.parent].name if joint.parent >= 0 else None
-        if have_parent != want_parent_name and want_parent_name != skeleton.ROOT_NAME:
-            raise BvhError(
-                f"{bvh.source}: joint {name!r} has parent {have_parent!r}, the model expects "
-                f"{want_parent_name!r}"
-            )
         if len(joint.rotation_order) != 3:
             raise BvhError(
-                f"{bvh.source}: joint {name!r} has rotation channels {joint.rotation_order!r}, "
-                "want three"
+                f"{bvh.source}: joint {joint.name!r} (model {name}) has rotation channels "
+                f"{joint.rotation_order!r}, want three"
             )
-        out.append(i)
     return out
 
 
+def faces_plus_z(bvh: Bvh) -> bool:
+    """Whether the file's rest pose faces +Z (its left arm points to +X, like CMU's), rather
+    than -Z like the Takeuchi skeleton the model uses."""
+    sources = map_model_joints(bvh)
+    arm = sources[skeleton.model_joint_index("LeftArm")]
+    # The left arm's rest direction: the offsets from the shoulder joint down to the wrist.
+    total = np.zeros(3)
+    i = sources[skeleton.model_joint_index("LeftHand")]
+    while i != arm and i >= 0:
+        total += bvh.joints[i].offset_cm
+        i = bvh.joints[i].parent
+    return bool(total[0] > 0)
+
+
 def model_rotvecs(bvh: Bvh) -> np.ndarray:
-    """Motion (frames, 12, 3) of the model joints: rotation vectors relative to the rest pose."""
+    """Motion (frames, 12, 3) of the model joints: rotation vectors relative to the rest pose.
+
+    As in the Rust reader, a BVH rest pose has every rotation at zero, so a joint's world
+    rotation is its rotation relative to rest; each model joint's local rotation is taken
+    relative to its nearest mapped model ancestor (the root for Spine), which folds in
+    intermediate joints the model lacks (e.g. Spine2, Neck1). The root's own rotation is not
+    part of the model. A file whose rest pose faces +Z (left arm along +X, as in CMU captures)
+    is turned half way round about Y so that it faces -Z like the model's skeleton.
+    """
+    sources = map_model_joints(bvh)
+    local = bvh.local_matrices()
+    world = np.empty_like(local)
+    for i, joint in enumerate(bvh.joints):
+        world[:, i] = local[:, i] if joint.parent < 0 else world[:, joint.parent] @ local[:, i]
+    root = next(i for i, j in enumerate(bvh.joints) if j.parent < 0)
     out = np.empty((bvh.frame_count, skeleton.JOINT_COUNT, 3))
-    for j, i in enumerate(check_model_joints(bvh)):
-        order, values = bvh.channel_values(i, ROTATION_CHANNELS)
-        out[:, j] = rotations.euler_to_rotvec(values, order)
+    for j, i in enumerate(sources):
+        parent = skeleton.SKELETON[j + 1].parent
+        ref = root if parent == 0 else sources[parent - 1]
+        relative = np.swapaxes(world[:, ref], -1, -2) @ world[:, i]
+        out[:, j] = rotations.matrix_to_rotvec(relative)
+    if faces_plus_z(bvh):
+        # Conjugating by a half turn about Y maps a rotation vector (x, y, z) to (-x, y, -z).
+        out *= np.array([-1.0, 1.0, -1.0])
     return out
 
 

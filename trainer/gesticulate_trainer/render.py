@@ -169,3 +169,48 @@ def timeline(
     fig.tight_layout()
     fig.savefig(out, dpi=100)
     plt.close(fig)
+
+
+def family_sheet(
+    examples: list[tuple[str, np.ndarray, list[int], int]],
+    bones: list[tuple[int, int]],
+    out: Path,
+    trail_points: tuple[int, ...] = (),
+    fps: float = FPS,
+) -> None:
+    """One row per gesture example: (label, points (frames, P, 3), frames to draw, apex frame).
+
+    Each row shows the chosen frames from the front, then the apex from the side.
+    """
+    cols = max(len(f) for _, _, f, _ in examples) + 1
+    fig, axes = plt.subplots(
+        len(examples), cols, figsize=(1.25 * cols, 1.5 * len(examples)), squeeze=False
+    )
+    for row, (label, points, frames, apex) in enumerate(examples):
+        front, side = _views(points, True)
+        lim_f, lim_s = _limits(front[frames]), _limits(side[frames])
+        for col in range(cols):
+            ax = axes[row, col]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if col < len(frames):
+                k, view, lim = frames[col], front, lim_f
+            elif col == cols - 1:
+                k, view, lim = apex, side, lim_s
+            else:
+                ax.axis("off")
+                continue
+            for p in trail_points:
+                path = view[max(0, k - int(fps)) : k + 1, p]
+                ax.plot(path[:, 0], path[:, 1], color="#e377c2", lw=1, alpha=0.7)
+            colour = FAMILY_COLOURS.get(label.split()[0], "#333333")
+            _draw(ax, view[k], bones, colour if k == apex else "#333333")
+            ax.set_xlim(*lim[0])
+            ax.set_ylim(*lim[1])
+            ax.set_aspect("equal")
+            title = f"{k / fps:.2f} s" + (" apex" if k == apex else "")
+            ax.set_title(title if col < cols - 1 else "side, apex", fontsize=6)
+        axes[row, 0].set_ylabel(label, fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gesticulate_trainer import bvh, skeleton
+from gesticulate_trainer import bvh, rotations, skeleton
 
 MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
 
@@ -62,7 +62,8 @@ def test_takeuchi_hierarchy_round_trip_with_motion(tmp_path, name):
 def test_full_takeuchi_hierarchy_matches_the_trainer_skeleton():
     full = bvh.read_bvh(need("takeuchi_hierarchy_full.txt"), require_motion=False)
     assert len(full.joints) == 51
-    bvh.check_model_joints(full)
+    assert bvh.map_model_joints(full) == [full.joint_index(n) for n in skeleton.MODEL_JOINTS]
+    assert not bvh.faces_plus_z(full)
     for joint in skeleton.SKELETON:
         np.testing.assert_allclose(
             full.joints[full.joint_index(joint.name)].offset_cm, joint.offset_cm, atol=1e-6
@@ -83,8 +84,6 @@ def test_model_motion_round_trips_through_bvh(tmp_path):
     bvh.write_bvh(out, bvh.model_motion_to_bvh(motion, 1 / 20))
     again = bvh.model_rotvecs(bvh.read_bvh(out))
     # Compare rotations (a rotation vector near pi may flip sign); 6 decimals of degrees.
-    from gesticulate_trainer import rotations
-
     ma, mb = rotations.rotvec_to_matrix(motion), rotations.rotvec_to_matrix(again)
     np.testing.assert_allclose(ma, mb, atol=1e-6)
 
@@ -126,7 +125,57 @@ def test_bad_files_give_errors_naming_the_file(tmp_path, case):
     assert str(path) in str(info.value)
 
 
-def test_missing_model_joint_is_named():
+def test_missing_model_joint_is_named(tmp_path):
+    text = bvh.format_bvh(bvh.model_motion_to_bvh(np.zeros((2, 12, 3))))
+    path = tmp_path / "palm.bvh"
+    path.write_text(text.replace("JOINT LeftHand", "JOINT LeftPalm"))
+    with pytest.raises(bvh.BvhError, match="joints missing from the skeleton: LeftHand"):
+        bvh.model_rotvecs(bvh.read_bvh(path))
+
+
+def test_cmu_names_map_by_alias_and_face_plus_z():
     clip = bvh.read_bvh(need("cmu_pirouette.bvh"))
-    with pytest.raises(bvh.BvhError, match="joints missing from the skeleton: Spine, Spine1"):
-        bvh.model_rotvecs(clip)
+    names = [clip.joints[i].name for i in bvh.map_model_joints(clip)]
+    assert names[:4] == ["abdomen", "chest", "neck", "head"]
+    assert names[5] == "lShldr" and names[11] == "rHand"
+    assert bvh.faces_plus_z(clip)
+    motion = bvh.model_rotvecs(clip)
+    assert motion.shape == (592, 12, 3) and np.all(np.isfinite(motion))
+
+
+def _with_spine2(angle_deg: float) -> tuple[bvh.Bvh, np.ndarray]:
+    """The model skeleton with an extra joint Spine2 between Spine1 and its children."""
+    rng = np.random.default_rng(6)
+    motion = rng.normal(scale=0.5, size=(3, 12, 3))
+    clip = bvh.model_motion_to_bvh(motion)
+    spine1 = clip.joint_index("Spine1")
+    extra = bvh.BvhJoint("Spine2", spine1, np.zeros(3), ["Zrotation", "Xrotation", "Yrotation"])
+    joints = clip.joints[: spine1 + 1] + [extra] + clip.joints[spine1 + 1 :]
+    for joint in joints[spine1 + 2 :]:
+        joint.parent += 1 if joint.parent > spine1 else 0
+        if joint.parent == spine1:
+            joint.parent = spine1 + 1
+    cut = 3 * (spine1 + 1)
+    values = np.tile([0.0, angle_deg, 0.0], (3, 1))
+    clip.motion = np.concatenate([clip.motion[:, :cut], values, clip.motion[:, cut:]], axis=1)
+    clip.joints = joints
+    return clip, motion
+
+
+def test_intermediate_joints_fold_into_the_mapped_child():
+    plain, motion = _with_spine2(0.0)
+    np.testing.assert_allclose(
+        rotations.rotvec_to_matrix(bvh.model_rotvecs(plain)),
+        rotations.rotvec_to_matrix(motion),
+        atol=1e-6,
+    )
+    bent, motion = _with_spine2(30.0)
+    got = rotations.rotvec_to_matrix(bvh.model_rotvecs(bent))
+    want = rotations.rotvec_to_matrix(motion)
+    turn = rotations.euler_to_matrix(np.array([0.0, 30.0, 0.0]), "ZXY")
+    for name in ("Neck", "LeftShoulder", "RightShoulder"):
+        j = skeleton.model_joint_index(name)
+        np.testing.assert_allclose(got[:, j], turn @ want[:, j], atol=1e-6)
+    for name in ("Spine", "Spine1", "Head", "LeftArm"):
+        j = skeleton.model_joint_index(name)
+        np.testing.assert_allclose(got[:, j], want[:, j], atol=1e-6)

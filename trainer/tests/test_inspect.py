@@ -50,10 +50,13 @@ def test_any_bvh_can_be_drawn(tmp_path, capsys):
     path = MOTION_DIR / "cmu_pirouette.bvh"
     if not path.is_file():
         pytest.skip(f"test asset {path} is absent")
-    gif = tmp_path / "a.gif"
+    gif, strip = tmp_path / "a.gif", tmp_path / "b.png"
     assert main(["inspect", str(path), "--gif", str(gif), "--seconds", "0.3"]) == 0
     assert gif.read_bytes()[:3] == b"GIF"
-    assert "no model statistics" in capsys.readouterr().out
+    assert "43 joints" in capsys.readouterr().out
+    assert main(["inspect", str(path), "--strip", str(strip), "--as-model"]) == 0
+    assert strip.read_bytes()[:4] == PNG_MAGIC
+    assert "no speech found" in capsys.readouterr().out
 
 
 def test_missing_path_is_a_clear_error(tmp_path, capsys):

@@ -5,7 +5,9 @@ the motion statistics of `motion_stats` against its speech (the paired `audio<ID
 `<name>.wav` next to it, or --wav), and the gesture units of its labels file if there is one.
 --strip writes a stick-figure image strip (front and side view), --gif an animation and
 --timeline a plot of speech power, effector speed, prosodic peaks, apexes and labelled units.
-Any BVH works for the pictures (e.g. a CMU clip); statistics need the model joints.
+Pictures show the file's own skeleton, or with --as-model the 12 model joints on the Takeuchi
+skeleton as `prepare` reads them (joint aliases, folded intermediate joints, facing). Any BVH
+works for the pictures (e.g. a CMU clip); statistics need the model joints.
 
 For a corpus folder: the pooled statistics of every pair in it and the gesture units per
 family (from the labels), optionally saved as JSON with --json.
@@ -46,6 +48,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seconds", type=float, default=8.0, help="seconds to draw (default 8)")
     parser.add_argument("--frames", type=int, default=12, help="frames in the strip (default 12)")
     parser.add_argument("--json", type=Path, help="save the statistics as JSON")
+    parser.add_argument(
+        "--as-model",
+        action="store_true",
+        help="draw the motion as the model sees it (12 joints on the Takeuchi skeleton) "
+        "instead of the file's own skeleton",
+    )
+    parser.add_argument(
+        "--families", type=Path, help="(folder) write one example of each gesture family (PNG)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -78,17 +89,18 @@ def inspect_file(args: argparse.Namespace) -> dict:
     except bvh.BvhError as error:
         rotvecs = None
         print(f"  no model statistics: {error}")
-    if rotvecs is not None:
+    if rotvecs is not None and args.as_model:
         points, bones, fps, faces_minus_z = (
             kinematics.model_points_cm(rotvecs),
             kinematics.model_bones(),
             float(skeleton.FPS),
             True,
         )
-        trail = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP)
+        trail: tuple[int, ...] = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP)
     else:
         points, bones = kinematics.bvh_points_cm(clip)
-        fps, faces_minus_z, trail = clip.fps, False, ()
+        fps, trail = clip.fps, ()
+        faces_minus_z = rotvecs is not None and not bvh.faces_plus_z(clip)
     report: dict = {"file": str(args.path), "frames": clip.frame_count, "fps": clip.fps}
     features = measures = None
     labels = _labels_of(args.path)
@@ -165,6 +177,7 @@ def inspect_folder(args: argparse.Namespace) -> dict:
     except PrepareError as error:
         raise InspectError(str(error)) from None
     all_measures = []
+    examples: dict[str, tuple[str, np.ndarray, list[int], int]] = {}
     families: Counter[str] = Counter()
     variants: Counter[str] = Counter()
     offsets_s: list[float] = []
@@ -180,6 +193,8 @@ def inspect_folder(args: argparse.Namespace) -> dict:
         all_measures.append(motion_stats.frame_measures(rotvecs, features))
         labels = _labels_of(pair.bvh)
         for unit in (labels or {}).get("units", []):
+            if args.families and unit["family"] not in examples and unit["apex_s"]:
+                examples[unit["family"]] = _example(unit, rotvecs)
             families[unit["family"]] += 1
             variants[f"{unit['family']}:{unit['variant']}"] += 1
             peaks = unit.get("stroke_peaks_s", [])
@@ -203,7 +218,31 @@ def inspect_folder(args: argparse.Namespace) -> dict:
             )
         report["units_per_family"] = dict(families)
         report["units_per_variant"] = dict(variants)
+    if args.families:
+        if not examples:
+            raise InspectError(f"{args.path}: no labelled gesture units to draw")
+        from gesticulate_trainer import render
+
+        order = [f for f in render.FAMILY_COLOURS if f in examples]
+        render.family_sheet(
+            [examples[f] for f in order],
+            kinematics.model_bones(),
+            args.families,
+            (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP),
+        )
+        print(f"  wrote {args.families}")
     return report
+
+
+def _example(unit: dict, rotvecs: np.ndarray) -> tuple[str, np.ndarray, list[int], int]:
+    """A unit to draw: its label, the file's points, 6 frames over the unit and its apex."""
+    fps = skeleton.FPS
+    start = int(unit["start_s"] * fps)
+    end = min(int(unit["end_s"] * fps), len(rotvecs) - 1)
+    apex = min(int(round(unit["apex_s"][0] * fps)), end)
+    frames = sorted({*np.linspace(start, end, 5).round().astype(int).tolist(), apex})
+    label = f"{unit['family']} {unit['variant']}".strip()
+    return label, kinematics.model_points_cm(rotvecs), frames, apex
 
 
 def run(args: argparse.Namespace) -> int:

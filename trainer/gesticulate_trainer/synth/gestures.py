@@ -328,9 +328,9 @@ class _Planner:
         spread = self.arm(
             jitter_deg=2.0,
             **{
-                "raise": float(self.rng.uniform(35, 50)),
-                "front": float(self.rng.uniform(15, 35)),
-                "twist": float(self.rng.uniform(-35, -15)),
+                "raise": float(self.rng.uniform(30, 45)),
+                "front": float(self.rng.uniform(20, 40)),
+                "twist": float(self.rng.uniform(-25, -5)),
                 "elbow": float(self.rng.uniform(45, 65)),
                 "pronation": -60.0,
                 "wrist": -10.0,
