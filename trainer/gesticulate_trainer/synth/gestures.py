@@ -13,14 +13,15 @@ rules, in the order they are applied:
    family from `FAMILY_PROBABILITIES`; with probability `FAMILY_PERSISTENCE` a unit repeats the
    family of the previous unit in the same phrase (speakers keep a gesture going through a
    phrase).
-3. Phases (Kendon, McNeill): preparation (0.3-0.6 s) from wherever the body part is to the
-   family's start pose, one stroke per peak whose apex (end of the stroke, zero velocity) lands
-   on the peak time plus a small anticipation jitter N(-20 ms, 15 ms) clipped to [-60, +30] ms,
-   a post-stroke hold to the end of the unit (extended by 0.3-0.8 s with probability
-   `P_LONG_HOLD`), and a retraction (0.45-0.75 s) to rest, unless the next unit uses the same
-   body part and its first peak comes within 1.7 s, in which case the hold flows into its
-   preparation (co-articulation). Preparations flow into their strokes without stopping.
-   Every transition follows a minimum-jerk profile (`synth.tracks`).
+3. Phases (Kendon, McNeill): preparation (0.3-0.6 s, longer for long reaches: at most 120
+   degrees a second on average) from wherever the body part is to the family's start pose;
+   one stroke per peak, whose apex (end of the stroke, zero velocity) lands on the peak time
+   plus a small anticipation jitter N(-20 ms, 15 ms) clipped to [-60, +30] ms; a post-stroke
+   hold to the end of the unit (extended by 0.3-0.8 s with probability `P_LONG_HOLD`); and a
+   retraction (0.45-0.75 s) to rest, unless the next unit uses the same body part and its
+   first peak comes within 1.7 s, in which case the hold flows into its preparation
+   (co-articulation). Preparations flow into their strokes without stopping. Transitions
+   follow minimum-jerk profiles (`synth.tracks`).
 4. Families (the modes of the corpus; `FAMILIES` gives their label ids):
    - still: no gesture while speaking (only idle motion);
    - beat: small up-down flicks of one hand (right 45%, left 25%) or both (30%) from a raised
@@ -74,6 +75,7 @@ APEX_JITTER_SD_S = 0.015
 APEX_JITTER_RANGE_S = (-0.06, 0.03)
 MIN_STROKE_LEAD_S = 0.5
 MIN_PREPARATION_S = 0.3
+PREPARATION_SPEED_DEG_S = 120.0
 
 TRACK_DIMS: dict[str, tuple[int, ...]] = {
     "torso": tuple(poses.PARAM_INDEX[p] for p in poses.TORSO_PARAMS),
@@ -264,7 +266,9 @@ class _Planner:
     ) -> None:
         """Moves each named track to its start pose, arriving at `stroke_start_s`."""
         free = max(self.tracks[n].free_from_s() for n in names)
-        prep_s = float(self.rng.uniform(0.3, 0.6))
+        # Long reaches take longer: at most PREPARATION_SPEED_DEG_S on average per parameter.
+        distance_deg = max(float(np.abs(pose[n] - self.tracks[n].last_value).max()) for n in names)
+        prep_s = max(float(self.rng.uniform(0.3, 0.6)), distance_deg / PREPARATION_SPEED_DEG_S)
         start = max(stroke_start_s - prep_s, free)
         unit.start_s = start
         if stroke_start_s - start < MIN_PREPARATION_S:
