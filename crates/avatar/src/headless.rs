@@ -1,0 +1,274 @@
+//! Headless rendering: a device without a window, offscreen frames read back as RGBA, PNG
+//! encoding and contact sheets (a grid of frames in one image).
+
+use std::path::Path;
+
+use crate::camera::View;
+use crate::gpu::{AvatarRenderer, RenderError};
+use crate::model::Avatar;
+use crate::pose::JointRotations;
+use crate::retarget::Retarget;
+
+/// The offscreen colour format (sRGB, so the shader's linear colours are encoded for PNG).
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// Why no GPU device could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceError {
+    #[error("no GPU adapter ({0}); for software rendering install Mesa's lavapipe and set WGPU_BACKEND=vulkan")]
+    NoAdapter(String),
+    #[error("the adapter refused a device: {0}")]
+    NoDevice(String),
+}
+
+/// A device and queue for headless work, honouring `WGPU_BACKEND` and friends.
+pub fn device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), DeviceError> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        ..Default::default()
+    }))
+    .map_err(|e| DeviceError::NoAdapter(e.to_string()))?;
+    let info = adapter.get_info();
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("gesticulate headless"),
+        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+        ..Default::default()
+    }))
+    .map_err(|e| DeviceError::NoDevice(e.to_string()))?;
+    Ok((device, queue, info))
+}
+
+/// Maps a `MAP_READ` buffer and returns its bytes (waits for the GPU).
+pub fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RenderError> {
+    let slice = buffer.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    let bytes = slice
+        .get_mapped_range()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .to_vec();
+    buffer.unmap();
+    Ok(bytes)
+}
+
+/// An 8-bit RGBA image, rows top to bottom.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: Vec<u8>,
+}
+
+impl Image {
+    /// PNG bytes of the image.
+    pub fn to_png(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut encoder = png::Encoder::new(&mut out, self.width, self.height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Best);
+        // Writing to memory cannot fail for a well-formed image.
+        if let Ok(mut writer) = encoder.write_header() {
+            let _ = writer.write_image_data(&self.rgba8);
+        }
+        out
+    }
+
+    /// Decodes an 8-bit RGB or RGBA PNG file.
+    pub fn read_png(path: &Path) -> Result<Self, String> {
+        let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder
+            .read_info()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader
+            .next_frame(&mut buf)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        buf.truncate(info.buffer_size());
+        let rgba8 = match info.color_type {
+            png::ColorType::Rgba => buf,
+            png::ColorType::Rgb => buf
+                .chunks_exact(3)
+                .flat_map(|c| [c[0], c[1], c[2], 255])
+                .collect(),
+            other => {
+                return Err(format!(
+                    "{}: unsupported PNG colour type {other:?}",
+                    path.display()
+                ))
+            }
+        };
+        Ok(Self {
+            width: info.width,
+            height: info.height,
+            rgba8,
+        })
+    }
+
+    /// A grid of equally sized images, `columns` wide, on a dark background.
+    pub fn contact_sheet(frames: &[Image], columns: usize) -> Option<Image> {
+        let first = frames.first()?;
+        let columns = columns.clamp(1, frames.len());
+        let rows = frames.len().div_ceil(columns);
+        let (w, h) = (first.width as usize, first.height as usize);
+        let gap = 2;
+        let width = columns * w + (columns - 1) * gap;
+        let height = rows * h + (rows - 1) * gap;
+        let mut rgba8 = [20u8, 20, 24, 255].repeat(width * height);
+        for (i, frame) in frames.iter().enumerate() {
+            if frame.width as usize != w || frame.height as usize != h {
+                return None;
+            }
+            let (cx, cy) = ((i % columns) * (w + gap), (i / columns) * (h + gap));
+            for y in 0..h {
+                let src = &frame.rgba8[y * w * 4..(y + 1) * w * 4];
+                let at = ((cy + y) * width + cx) * 4;
+                rgba8[at..at + w * 4].copy_from_slice(src);
+            }
+        }
+        Some(Image {
+            width: width as u32,
+            height: height as u32,
+            rgba8,
+        })
+    }
+}
+
+/// A view framing the avatar's upper body in the model's rest pose (the widest arm span).
+pub fn rest_view(avatar: &Avatar, retarget: &Retarget, aspect: f32) -> View {
+    let locals = retarget.pose(avatar, &crate::pose::REST);
+    let palette = avatar.palette_matrices(&avatar.world_matrices(&locals));
+    let points: Vec<glam::Vec3> = avatar
+        .primitives
+        .iter()
+        .flat_map(|p| crate::skin_cpu::skin(&p.vertices, &palette))
+        .map(|s| s.position)
+        .collect();
+    View::fit(retarget, &points, aspect)
+}
+
+/// An avatar ready to render offscreen: renderer, retargeting and a colour target.
+pub struct OffscreenAvatar {
+    pub avatar: Avatar,
+    pub retarget: Retarget,
+    pub renderer: AvatarRenderer,
+    pub view: View,
+    width: u32,
+    height: u32,
+    target: wgpu::Texture,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+impl OffscreenAvatar {
+    /// Sets up rendering of `avatar` at `width` x `height`, framed on its upper body.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        avatar: Avatar,
+        retarget: Retarget,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, RenderError> {
+        let renderer = AvatarRenderer::new(device, queue, &avatar, FORMAT)?;
+        let view = rest_view(&avatar, &retarget, width as f32 / height as f32);
+        let target = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("offscreen avatar"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("offscreen readback"),
+            size: u64::from(padded_row) * u64::from(height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(Self {
+            avatar,
+            retarget,
+            renderer,
+            view,
+            width,
+            height,
+            target,
+            readback,
+            padded_row,
+        })
+    }
+
+    /// Renders the avatar in the model pose `rotations` and reads the picture back.
+    pub fn render(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        rotations: &JointRotations,
+    ) -> Result<Image, RenderError> {
+        let locals = self.retarget.pose(&self.avatar, rotations);
+        let world = self.avatar.world_matrices(&locals);
+        self.renderer
+            .set_palette(queue, &self.avatar.palette_matrices(&world))?;
+        self.renderer
+            .set_view(queue, &self.view, self.width as f32 / self.height as f32);
+        let view = self.target.create_view(&Default::default());
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.renderer
+            .encode(device, &mut encoder, &view, self.width, self.height);
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.target,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_row),
+                    rows_per_image: Some(self.height),
+                },
+            },
+            wgpu::Extent3d {
+                width: self.width,
+                height: self.height,
+                depth_or_array_layers: 1,
+            },
+        );
+        queue.submit([encoder.finish()]);
+        let bytes = read_buffer(device, &self.readback)?;
+        let row = (self.width * 4) as usize;
+        let mut rgba8 = Vec::with_capacity(row * self.height as usize);
+        for y in 0..self.height as usize {
+            let start = y * self.padded_row as usize;
+            rgba8.extend_from_slice(&bytes[start..start + row]);
+        }
+        Ok(Image {
+            width: self.width,
+            height: self.height,
+            rgba8,
+        })
+    }
+}

@@ -1,0 +1,26 @@
+//! Gesticulate's avatar: the default mannequin, glTF loading, retargeting of the model's 12
+//! joints, skinning (CPU reference and wgpu) and headless rendering.
+//!
+//! - [`mannequin`]: the generated default avatar (bundled as [`MANNEQUIN_GLB`]);
+//! - [`load`]: glTF 2.0 files into an [`Avatar`] (nodes, palette, primitives, materials);
+//! - [`retarget`]: the model's joints onto any avatar skeleton, in world space;
+//! - [`pose`]: 36-D poses to joint rotations, motion sampled by slerp, named test poses;
+//! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu;
+//! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets.
+
+pub mod camera;
+pub mod gpu;
+pub mod headless;
+pub mod load;
+pub mod mannequin;
+pub mod model;
+pub mod pose;
+pub mod retarget;
+pub mod skin_cpu;
+
+pub use load::{load_file, load_glb, LoadError};
+pub use model::Avatar;
+pub use retarget::{Retarget, RetargetError};
+
+/// The default avatar (regenerate with `cargo run -p avatar --bin make-mannequin`).
+pub const MANNEQUIN_GLB: &[u8] = include_bytes!("../assets/mannequin.glb");
