@@ -19,6 +19,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "gesticulate_trainer.commands.synth_corpus",
     "gesticulate_trainer.commands.prepare",
     "gesticulate_trainer.commands.inspect",
+    "gesticulate_trainer.commands.train",
+    "gesticulate_trainer.commands.eval",
 )
 
 

@@ -1,0 +1,93 @@
+"""`gesticulate-train eval`: KDE and mode-coverage evaluation of checkpoints, with a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from gesticulate_trainer.checkpoint import (
+    CheckpointError,
+    checkpoint_config,
+    generator_from_checkpoint,
+    load_checkpoint,
+    norm_stats,
+)
+from gesticulate_trainer.config import ConfigError, load_config
+from gesticulate_trainer.dataset import DatasetError, load_split
+from gesticulate_trainer.evaluate import Model, evaluate_models, write_report
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "eval",
+        help="KDE (rotations, positions, velocities) and mode coverage of checkpoints",
+        description=(
+            "Synthesises the split with each checkpoint eval.generations times and writes "
+            "results.json, report.md and Fig. 4/5-style plots. Give the WGAN first and the "
+            "baseline after it to see them side by side."
+        ),
+    )
+    parser.add_argument("checkpoints", type=Path, nargs="+", help="checkpoint files (.pt)")
+    parser.add_argument("--dataset", type=Path, help="dataset (default: the first checkpoint's)")
+    parser.add_argument("--split", default="test", choices=("train", "dev", "test"))
+    parser.add_argument("--out", type=Path, help="report folder (default: RUN/eval-SPLIT)")
+    parser.add_argument("--labels", help="comma-separated labels, one per checkpoint")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="eval.KEY=VALUE",
+        help="override an evaluation setting, e.g. --set eval.generations=5",
+    )
+    parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    parser.set_defaults(func=run)
+
+
+def _default_label(path: Path, objective: str) -> str:
+    kind = "WGAN" if objective == "wgan" else f"baseline ({objective})"
+    return f"{kind}: {path.parent.name}/{path.name}"
+
+
+def run(args: argparse.Namespace) -> int:
+    def fail(message: str, code: int = 1) -> int:
+        print(f"gesticulate-train eval: {message}", file=sys.stderr)
+        return code
+
+    labels = args.labels.split(",") if args.labels else None
+    if labels is not None and len(labels) != len(args.checkpoints):
+        return fail(f"{len(labels)} labels for {len(args.checkpoints)} checkpoints", 2)
+    try:
+        models = []
+        config = None
+        for i, path in enumerate(args.checkpoints):
+            state = load_checkpoint(path)
+            cfg = checkpoint_config(state, path)
+            if config is None:
+                config = load_config(None, args.overrides, base=cfg)
+            label = labels[i] if labels else _default_label(path, cfg.train.objective)
+            models.append(
+                Model(
+                    label,
+                    generator_from_checkpoint(state, path),
+                    norm_stats(state),
+                    deterministic=cfg.train.objective != "wgan",
+                )
+            )
+        assert config is not None
+        dataset = args.dataset or Path(config.data.dataset)
+        split = load_split(dataset, args.split)
+        if not split.file_ids:
+            return fail(f"{dataset}: the {args.split} split has no files")
+        print(
+            f"evaluating {len(models)} model(s) on {dataset} ({args.split}, {split.frames} frames)"
+        )
+        results = evaluate_models(models, split, config, device=args.device, progress=True)
+    except (CheckpointError, ConfigError, DatasetError) as error:
+        return fail(str(error))
+    out = args.out or args.checkpoints[0].parent / f"eval-{args.split}"
+    report = write_report(results, out, "Gesticulate evaluation", args.split)
+    print(report.read_text())
+    print(f"wrote {report}")
+    return 0

@@ -1,0 +1,335 @@
+"""Training configuration: every hyper-parameter in one place, read from TOML, overridable.
+
+The defaults live in the dataclasses below (they follow the authors' code, DESIGN.md 5-6);
+`configs/default.toml` spells every one of them out and a test keeps the two identical. A run
+resolves its configuration as: dataclass defaults <- a TOML file (`--config`) <- command-line
+overrides (`--set train.lr_generator=5e-5`, values in TOML syntax; a bare word is a string), and
+saves the result as `config.toml` in its run folder, so `--config RUN/config.toml` repeats it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from gesticulate_trainer.features import MODEL_FEATURE_NAMES
+from gesticulate_trainer.model import CriticConfig, GeneratorConfig
+
+DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
+
+OBJECTIVES = ("wgan", "l1", "mse")
+GP_ALPHA_MODES = ("sample", "batch")
+
+
+class ConfigError(ValueError):
+    """A configuration file or override is malformed; the message names the file or key."""
+
+
+@dataclass
+class DataConfig:
+    """Which prepared dataset to train on and which of its audio features the model sees."""
+
+    # Folder written by `gesticulate-train prepare`; `--dataset` on the command line sets it.
+    dataset: str = ""
+    # A prefix of the extractor's features (the manifest names them by prefix): all three, or
+    # ["power_db", "f0_semitone"] for the paper's 2-feature variant.
+    features: list[str] = field(default_factory=lambda: list(MODEL_FEATURE_NAMES))
+
+
+@dataclass
+class ModelConfig:
+    """Architecture (DESIGN.md 5 and 6); the generator's part goes into the export manifest."""
+
+    noise_dim: int = 20
+    chunk_frames: int = 34
+    seed_frames: int = 4
+    audio_hidden: int = 64
+    audio_out: int = 128
+    noise_hidden: int = 64
+    noise_out: int = 128
+    gru_hidden: int = 256
+    out_hidden: int = 128
+    dropout: float = 0.2
+    critic_branch_hidden: int = 32
+    critic_branch_out: int = 64
+    # Output channels of the critic's six 1-D convolutions (kernels 3, 4, 3, 4, 3, 3; strides
+    # 1, 2, 1, 2, 1, 1) and the widths of its head after the flattened convolutions.
+    critic_channels: list[int] = field(default_factory=lambda: [128, 256, 256, 512, 512, 1024])
+    critic_head: list[int] = field(default_factory=lambda: [256, 64])
+
+
+@dataclass
+class TrainConfig:
+    """The optimisation. One step is one generator update (after `n_critic` critic updates)."""
+
+    # "wgan": the paper's WGAN-GP; "l1" / "mse": the deterministic baseline (no critic, z = 0).
+    objective: str = "wgan"
+    seed: int = 0
+    steps: int = 20_000
+    # Stop early after this much wall-clock time (0: no limit); the run stays resumable.
+    max_minutes: float = 0.0
+    # Global batch; under torchrun each of N processes takes batch_size / N windows.
+    batch_size: int = 128
+    n_critic: int = 10
+    lr_generator: float = 1e-4
+    lr_critic: float = 1e-4
+    adam_beta1: float = 0.9
+    adam_beta2: float = 0.999
+    lambda_gp: float = 10.0
+    # "sample": one interpolation alpha per sample (WGAN-GP paper); "batch": one per batch
+    # (the authors' code).
+    gp_alpha: str = "sample"
+    lambda_continuity: float = 1.0
+    # Fraction of training windows taken at a file start with an all-zero seed, as the first
+    # chunk of a synthesis is (no continuity loss on them); the rest are teacher-forced: the
+    # seed is the ground truth's first `seed_frames` frames, as in the authors' code.
+    first_chunk_fraction: float = 0.1
+    # "auto": CUDA when present, else CPU; or "cpu", "cuda", "cuda:1".
+    device: str = "auto"
+    # torch.set_num_threads (0: leave torch's default).
+    threads: int = 0
+    log_every: int = 10
+    checkpoint_every: int = 500
+    eval_every: int = 500
+
+
+@dataclass
+class EvalConfig:
+    """The KDE protocol and mode-coverage metrics (used by `eval` and during training)."""
+
+    generations: int = 3
+    seed: int = 1234
+    # Frames drawn (evenly spaced) from generated and ground-truth motion for the KDE.
+    kde_max_frames: int = 4000
+    kde_folds: int = 3
+    # Starting bandwidth grid: logspace(log10(min), log10(max), points), the authors' grid; it
+    # widens by a decade at a time (at most kde_max_widen times) while the optimum sits at an edge.
+    kde_grid_min: float = 0.1
+    kde_grid_max: float = 10.0
+    kde_grid_points: int = 20
+    kde_max_widen: int = 8
+    # Zero-phase Butterworth low-pass of generated motion before scoring (0: off).
+    lowpass_hz: float = 0.0
+    # During training: files of the dev split used for the periodic KDE (0: all).
+    dev_max_files: int = 0
+
+
+@dataclass
+class Config:
+    data: DataConfig = field(default_factory=DataConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return asdict(self)
+
+    def generator_config(self) -> GeneratorConfig:
+        m = self.model
+        return GeneratorConfig(
+            audio_dim=len(self.data.features),
+            noise_dim=m.noise_dim,
+            chunk_frames=m.chunk_frames,
+            seed_frames=m.seed_frames,
+            audio_hidden=m.audio_hidden,
+            audio_out=m.audio_out,
+            noise_hidden=m.noise_hidden,
+            noise_out=m.noise_out,
+            gru_hidden=m.gru_hidden,
+            out_hidden=m.out_hidden,
+            dropout=m.dropout,
+        )
+
+    def critic_config(self) -> CriticConfig:
+        m = self.model
+        shapes = [(k, s) for _, _, k, s in CriticConfig().convs]
+        channels = [2 * m.critic_branch_out, *m.critic_channels]
+        convs = tuple(
+            (c_in, c_out, k, s)
+            for c_in, c_out, (k, s) in zip(channels[:-1], channels[1:], shapes, strict=True)
+        )
+        return CriticConfig(
+            audio_dim=len(self.data.features),
+            chunk_frames=m.chunk_frames,
+            branch_hidden=m.critic_branch_hidden,
+            branch_out=m.critic_branch_out,
+            convs=convs,
+            head=(m.critic_channels[-1], *m.critic_head, 1),
+        )
+
+
+def _check(config: Config) -> None:
+    """Rejects values no run can use, naming the key."""
+    problems: list[str] = []
+    t, m, e, d = config.train, config.model, config.eval, config.data
+    if t.objective not in OBJECTIVES:
+        problems.append(f"train.objective must be one of {OBJECTIVES}, not {t.objective!r}")
+    if t.gp_alpha not in GP_ALPHA_MODES:
+        problems.append(f"train.gp_alpha must be one of {GP_ALPHA_MODES}, not {t.gp_alpha!r}")
+    n = len(d.features)
+    if n == 0 or list(d.features) != list(MODEL_FEATURE_NAMES[:n]):
+        problems.append(
+            f"data.features must be a prefix of {list(MODEL_FEATURE_NAMES)}, not {d.features}"
+        )
+    positive = {
+        "train.steps": t.steps,
+        "train.batch_size": t.batch_size,
+        "train.n_critic": t.n_critic,
+        "train.log_every": t.log_every,
+        "train.checkpoint_every": t.checkpoint_every,
+        "train.eval_every": t.eval_every,
+        "model.noise_dim": m.noise_dim,
+        "eval.generations": e.generations,
+        "eval.kde_folds": e.kde_folds - 1,
+        "eval.kde_grid_points": e.kde_grid_points - 1,
+        "eval.kde_max_frames": e.kde_max_frames,
+    }
+    problems += [
+        f"{k} is too small ({getattr_path(config, k)})" for k, v in positive.items() if v < 1
+    ]
+    if len(m.critic_channels) != len(CriticConfig().convs) or min(m.critic_channels) < 1:
+        problems.append(
+            f"model.critic_channels must be {len(CriticConfig().convs)} positive channel counts"
+        )
+    if min(m.critic_head, default=1) < 1:
+        problems.append("model.critic_head widths must be positive")
+    if not 0 < m.seed_frames < m.chunk_frames:
+        problems.append("model.seed_frames must be between 0 and model.chunk_frames")
+    if not 0 <= t.first_chunk_fraction <= 1:
+        problems.append("train.first_chunk_fraction must be within [0, 1]")
+    if not 0 < e.kde_grid_min < e.kde_grid_max:
+        problems.append("eval.kde_grid_min must be positive and below eval.kde_grid_max")
+    for key in ("train.lr_generator", "train.lr_critic"):
+        if not getattr_path(config, key) > 0:
+            problems.append(f"{key} must be positive")
+    if problems:
+        raise ConfigError("; ".join(problems))
+
+
+def getattr_path(config: Config, key: str) -> Any:
+    section, name = key.split(".", 1)
+    return getattr(getattr(config, section), name)
+
+
+def _coerce(key: str, value: Any, default: Any) -> Any:
+    """`value` converted to the type of the field's default, or a ConfigError naming `key`."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, not {value!r}")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} must be an integer, not {value!r}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{key} must be a number, not {value!r}")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} must be a string, not {value!r}")
+        return value
+    if isinstance(default, list):
+        kind = type(default[0]) if default else str
+        ok = isinstance(value, list) and all(
+            isinstance(v, kind) and not isinstance(v, bool) for v in value
+        )
+        if not ok:
+            raise ConfigError(f"{key} must be a list of {kind.__name__}, not {value!r}")
+        return list(value)
+    raise ConfigError(f"{key}: unsupported type")  # pragma: no cover - all fields are covered
+
+
+def _apply(config: Config, key: str, value: Any, where: str) -> None:
+    section_name, _, name = key.partition(".")
+    section = getattr(config, section_name, None)
+    if section is None or section_name not in {f.name for f in fields(Config)}:
+        sections = ", ".join(f.name for f in fields(Config))
+        raise ConfigError(f"{where}: unknown section {section_name!r} (sections: {sections})")
+    names = [f.name for f in fields(section)]
+    if name not in names:
+        raise ConfigError(f"{where}: unknown key {key!r} (keys of {section_name}: {names})")
+    setattr(section, name, _coerce(key, value, getattr(section, name)))
+
+
+def merge_dict(config: Config, data: dict[str, Any], where: str) -> None:
+    """Applies a nested {section: {key: value}} mapping onto `config`."""
+    for section, values in data.items():
+        if not isinstance(values, dict):
+            raise ConfigError(f"{where}: {section!r} must be a [section] table")
+        for name, value in values.items():
+            _apply(config, f"{section}.{name}", value, where)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """`section.key=value` -> (key, value); the value is TOML (`1e-4`, `true`, `["a"]`) or a
+    bare string."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or "." not in key:
+        raise ConfigError(
+            f"--set {text!r}: expected section.key=value, e.g. train.lr_generator=1e-4"
+        )
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def load_config(
+    path: Path | None = None, overrides: list[str] | None = None, base: Config | None = None
+) -> Config:
+    """Resolves a configuration (see the module docstring); `base` replaces the defaults."""
+    config = base if base is not None else Config()
+    if path is not None:
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except OSError as error:
+            raise ConfigError(f"{path}: cannot read: {error.strerror}") from None
+        except tomllib.TOMLDecodeError as error:
+            raise ConfigError(f"{path}: not valid TOML: {error}") from None
+        merge_dict(config, data, str(path))
+    for text in overrides or []:
+        key, value = parse_override(text)
+        _apply(config, key, value, f"--set {text}")
+    _check(config)
+    return config
+
+
+def config_from_dict(data: dict[str, Any], where: str = "checkpoint") -> Config:
+    config = Config()
+    merge_dict(config, data, where)
+    _check(config)
+    return config
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a valid TOML basic string
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def to_toml(config: Config, header: str = "") -> str:
+    """The configuration as TOML text that `load_config` reads back to the same values."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    for section, values in config.to_dict().items():
+        lines += ["", f"[{section}]"]
+        lines += [f"{name} = {_toml_value(value)}" for name, value in values.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"

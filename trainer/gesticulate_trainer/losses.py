@@ -1,0 +1,108 @@
+"""The losses of the WGAN-GP gesture model (DESIGN.md 6) and of the deterministic baseline.
+
+Sign conventions: the critic scores real motion high. Its loss is E[D(fake)] - E[D(real)] plus
+lambda_gp times the gradient penalty; the Wasserstein estimate reported during training is the
+negated first part, E[D(real)] - E[D(fake)], which should shrink as the generator improves. The
+generator's adversarial loss is -E[D(fake)].
+
+The continuity loss follows the authors' code: smooth L1 (Huber, delta 1) between the first
+`seed_frames` generated frames and the seed, summed over frames and dimensions and averaged
+over the batch, so it is on the scale of one chunk rather than one number.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+import torch.nn.functional as F  # noqa: N812 - the usual name
+
+CriticFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+def wasserstein_estimate(real_scores: torch.Tensor, fake_scores: torch.Tensor) -> torch.Tensor:
+    """E[D(real)] - E[D(fake)]: the critic's estimate of the Wasserstein-1 distance."""
+    return real_scores.mean() - fake_scores.mean()
+
+
+def interpolation_alpha(
+    batch: int, mode: str, generator: torch.Generator | None, device: torch.device
+) -> torch.Tensor:
+    """(batch, 1, 1) interpolation weights: one draw per sample ("sample") or one shared by the
+    whole batch ("batch", as in the authors' code)."""
+    if mode == "sample":
+        alpha = torch.rand(batch, 1, 1, generator=generator)
+    elif mode == "batch":
+        alpha = torch.rand(1, 1, 1, generator=generator).expand(batch, 1, 1)
+    else:
+        raise ValueError(f"unknown gradient-penalty alpha mode {mode!r}")
+    return alpha.to(device)
+
+
+def penalty_from_gradients(gradients: torch.Tensor) -> torch.Tensor:
+    """Mean over the batch of (||grad||_2 - 1)^2, the norm taken over each whole sample."""
+    return ((gradients.flatten(1).norm(2, dim=1) - 1.0) ** 2).mean()
+
+
+def critic_losses(
+    critic: CriticFn,
+    audio: torch.Tensor,
+    real: torch.Tensor,
+    fake: torch.Tensor,
+    alpha: torch.Tensor,
+    lambda_gp: float,
+) -> dict[str, torch.Tensor]:
+    """Critic loss with gradient penalty on motion interpolated between `real` and `fake`.
+
+    Real, fake and interpolated motion go through the critic as one batch (one forward pass, so
+    a DistributedDataParallel critic sees exactly one forward per backward); the critic scores
+    each sample independently (LayerNorm, no BatchNorm), so this equals three separate passes.
+    Returns "loss" (to minimise), "wasserstein" and "gradient_penalty".
+    """
+    batch = real.shape[0]
+    interpolated = (alpha * real + (1.0 - alpha) * fake.detach()).requires_grad_(True)
+    motion = torch.cat([real, fake.detach(), interpolated], dim=0)
+    scores = critic(audio.repeat(3, 1, 1), motion)
+    real_scores, fake_scores, mixed_scores = (
+        scores[:batch],
+        scores[batch : 2 * batch],
+        scores[2 * batch :],
+    )
+    (gradients,) = torch.autograd.grad(
+        mixed_scores.sum(), interpolated, create_graph=True, retain_graph=True
+    )
+    penalty = penalty_from_gradients(gradients)
+    wasserstein = wasserstein_estimate(real_scores, fake_scores)
+    return {
+        "loss": -wasserstein + lambda_gp * penalty,
+        "wasserstein": wasserstein,
+        "gradient_penalty": penalty,
+    }
+
+
+def continuity_loss(
+    generated: torch.Tensor, seed: torch.Tensor, seed_frames: int, mask: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Smooth L1 between generated[:, :seed_frames] and seed[:, :seed_frames], summed over
+    frames and dimensions, averaged over the samples where `mask` (B,) is true (all if None)."""
+    per_sample = F.smooth_l1_loss(
+        generated[:, :seed_frames], seed[:, :seed_frames], reduction="none"
+    ).sum(dim=(1, 2))
+    if mask is None:
+        return per_sample.mean()
+    weights = mask.to(per_sample.dtype)
+    return (per_sample * weights).sum() / weights.sum().clamp(min=1.0)
+
+
+def generator_adversarial_loss(fake_scores: torch.Tensor) -> torch.Tensor:
+    """-E[D(fake)]."""
+    return -fake_scores.mean()
+
+
+def reconstruction_loss(generated: torch.Tensor, target: torch.Tensor, kind: str) -> torch.Tensor:
+    """The deterministic baseline's loss: mean absolute ("l1") or squared ("mse") error."""
+    if kind == "l1":
+        return F.l1_loss(generated, target)
+    if kind == "mse":
+        return F.mse_loss(generated, target)
+    raise ValueError(f"unknown reconstruction loss {kind!r}")

@@ -1,0 +1,92 @@
+"""Chunked synthesis of long sequences with a trained generator, as the product does it.
+
+DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
+(all zero for chunk 0); the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
+on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s). One noise vector
+per chunk. Several sequences are synthesised together, chunk by chunk, as one batch.
+
+Everything here is in normalised units; callers (de)normalise with the dataset statistics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from scipy.signal import butter, sosfiltfilt
+
+from gesticulate_trainer.model import Generator
+from gesticulate_trainer.skeleton import FPS
+
+
+def chunk_count(frames: int, chunk_frames: int, seed_frames: int) -> int:
+    """Chunks needed to cover `frames` frames (at least one)."""
+    hop = chunk_frames - seed_frames
+    return max(1, math.ceil((frames - seed_frames) / hop))
+
+
+def crossfade_weights(seed_frames: int) -> np.ndarray:
+    """Weight of the previous chunk on each overlapping frame: 0.8, 0.6, 0.4, 0.2 for 4."""
+    return (seed_frames - np.arange(seed_frames)) / (seed_frames + 1.0)
+
+
+@torch.no_grad()
+def synthesize(
+    generator: Generator,
+    audio: list[np.ndarray],
+    noise: torch.Generator | None,
+    zero_noise: bool = False,
+    device: torch.device | str = "cpu",
+) -> list[np.ndarray]:
+    """Normalised motion (frames, pose_dim) for each normalised (frames, F) audio array.
+
+    The noise for each sequence's chunks is drawn from `noise` in order (sequence-major), so a
+    seeded generator reproduces the output; `zero_noise` uses z = 0 (the deterministic
+    baseline). The generator runs in eval mode (no dropout) and is left in the mode it was in.
+    """
+    c = generator.config
+    t, s = c.chunk_frames, c.seed_frames
+    hop = t - s
+    counts = [chunk_count(len(a), t, s) for a in audio]
+    most = max(counts)
+    batch = len(audio)
+    padded = np.zeros((batch, most * hop + s, c.audio_dim), dtype=np.float32)
+    for i, a in enumerate(audio):
+        padded[i, : len(a)] = a
+        padded[i, len(a) :] = a[-1]  # hold the last frame over the padding
+    z = torch.zeros(batch, most, c.noise_dim)
+    if not zero_noise:
+        for i, n in enumerate(counts):
+            z[i, :n] = torch.randn(n, c.noise_dim, generator=noise)
+    was_training = generator.training
+    generator.eval()
+    audio_t = torch.from_numpy(padded).to(device)
+    z = z.to(device)
+    seed = torch.zeros(batch, t, c.pose_dim, device=device)
+    chunks = []
+    for k in range(most):
+        out = generator(audio_t[:, k * hop : k * hop + t], z[:, k], seed)
+        chunks.append(out)
+        seed = torch.zeros_like(seed)
+        seed[:, :s] = out[:, -s:]
+    generator.train(was_training)
+    w = torch.tensor(crossfade_weights(s), dtype=torch.float32, device=device)[None, :, None]
+    motion = torch.zeros(batch, most * hop + s, c.pose_dim, device=device)
+    motion[:, :t] = chunks[0]
+    for k in range(1, most):
+        a = k * hop
+        motion[:, a : a + s] = w * chunks[k - 1][:, -s:] + (1.0 - w) * chunks[k][:, :s]
+        motion[:, a + s : a + t] = chunks[k][:, s:]
+    result = motion.cpu().numpy()
+    return [result[i, : len(a)] for i, a in enumerate(audio)]
+
+
+def lowpass(motion: np.ndarray, cutoff_hz: float, fps: float = FPS) -> np.ndarray:
+    """Zero-phase Butterworth (order 2) low-pass along time; short sequences pass unchanged."""
+    if cutoff_hz <= 0:
+        return motion
+    sos = butter(2, cutoff_hz, btype="low", fs=fps, output="sos")
+    if len(motion) <= 3 * (2 * len(sos) + 1):
+        return motion
+    return sosfiltfilt(sos, motion, axis=0).astype(motion.dtype)

@@ -1,0 +1,486 @@
+"""The training loop: WGAN-GP (the paper) or the deterministic L1/MSE baseline.
+
+One step is one generator update. For the WGAN it is preceded by `n_critic` critic updates,
+each on a fresh batch of windows; the generator then trains on the last of those batches (the
+authors' code updates the generator every n_critic-th batch, which is the same schedule).
+
+Windows are `chunk_frames` long and never cross files. Their seed poses are teacher-forced as
+in the authors' code: the seed is the ground truth's own first `seed_frames` frames (what the
+previous chunk would have ended with), zeros after them. A fraction of windows
+(`first_chunk_fraction`) instead starts at a file start with an all-zero seed, as the first
+chunk of a synthesis does, and gets no continuity loss.
+
+Reproducibility: which windows a step uses is a pure function of (seed, step, critic
+iteration), and all other randomness (z, gradient-penalty alphas, dropout) comes from RNGs whose
+states the checkpoint holds, so `--resume` continues bit for bit on the CPU.
+
+Data parallel: under `torchrun --nproc_per_node N` every process takes its 1/N slice of each
+global batch, and the generator and critic are wrapped in DistributedDataParallel (gloo on CPU,
+nccl on CUDA), which averages gradients so the replicas stay identical. Only rank 0 logs,
+evaluates and writes checkpoints.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
+
+from gesticulate_trainer import losses
+from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
+from gesticulate_trainer.config import Config, to_toml
+from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
+from gesticulate_trainer.model import Critic, Generator, parameter_count
+
+
+class TrainError(ValueError):
+    """A run cannot start (bad dataset, mismatched resume); the message says why."""
+
+
+@dataclass(frozen=True)
+class Distributed:
+    rank: int = 0
+    world_size: int = 1
+    local_rank: int = 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.world_size > 1
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+
+def distributed_from_env() -> Distributed:
+    """Rank and world size as torchrun sets them (RANK, WORLD_SIZE, LOCAL_RANK)."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    return Distributed(
+        rank=int(os.environ.get("RANK", "0")),
+        world_size=world,
+        local_rank=int(os.environ.get("LOCAL_RANK", "0")),
+    )
+
+
+def pick_device(name: str, dist_info: Distributed) -> torch.device:
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and dist_info.enabled:
+        name = f"cuda:{dist_info.local_rank}"
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise TrainError(f"train.device is {name!r} but CUDA is not available")
+    return device
+
+
+class WindowSampler:
+    """Training windows of one split: normalised audio and motion, and where windows may start."""
+
+    def __init__(self, split: Split, stats: Stats, features: int, chunk_frames: int) -> None:
+        self.chunk_frames = chunk_frames
+        audio = (split.audio[:, :features] - stats.audio_mean[:features]) / stats.audio_std[
+            :features
+        ]
+        motion = (split.motion - stats.motion_mean) / stats.motion_std
+        self.audio = torch.from_numpy(np.ascontiguousarray(audio, dtype=np.float32))
+        self.motion = torch.from_numpy(np.ascontiguousarray(motion, dtype=np.float32))
+        starts, file_starts = [], []
+        for i in range(len(split.file_ids)):
+            a, b = int(split.offsets[i]), int(split.offsets[i + 1])
+            if b - a >= chunk_frames:
+                starts.append(np.arange(a, b - chunk_frames + 1))
+                file_starts.append(a)
+        if not starts:
+            raise TrainError(f"no file of the training split has {chunk_frames} frames or more")
+        self.starts = np.concatenate(starts)
+        self.file_starts = np.array(file_starts, dtype=np.int64)
+
+    def batch(
+        self, seed: int, step: int, iteration: int, size: int, first_fraction: float, part: slice
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(audio, motion, is_first) of the `part` slice of a global batch of `size` windows,
+        a pure function of (seed, step, iteration)."""
+        rng = np.random.default_rng([seed, step, iteration])
+        first = rng.random(size) < first_fraction
+        starts = np.where(
+            first,
+            self.file_starts[rng.integers(0, len(self.file_starts), size)],
+            self.starts[rng.integers(0, len(self.starts), size)],
+        )[part]
+        index = torch.from_numpy(starts[:, None] + np.arange(self.chunk_frames)[None, :])
+        return self.audio[index], self.motion[index], torch.from_numpy(first[part])
+
+
+def seed_poses(motion: torch.Tensor, is_first: torch.Tensor, seed_frames: int) -> torch.Tensor:
+    """Teacher-forced seeds: the first `seed_frames` frames of the target, zeros after; all
+    zero for first-chunk windows."""
+    seed = torch.zeros_like(motion)
+    seed[:, :seed_frames] = motion[:, :seed_frames]
+    seed[is_first.to(motion.device)] = 0.0
+    return seed
+
+
+def rng_state(noise: torch.Generator) -> dict[str, Any]:
+    state: dict[str, Any] = {"torch": torch.get_rng_state(), "noise": noise.get_state()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict[str, Any], noise: torch.Generator) -> None:
+    torch.set_rng_state(state["torch"])
+    noise.set_state(state["noise"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+class _TensorBoard:
+    """SummaryWriter when tensorboard is installed, otherwise nothing."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.writer = None
+        if folder is None:
+            return
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:
+            return
+        self.writer = SummaryWriter(str(folder))
+
+    def scalars(self, values: dict[str, float], step: int) -> None:
+        if self.writer is not None:
+            for key, value in values.items():
+                self.writer.add_scalar(key, value, step)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+class Trainer:
+    """Holds the models, optimisers and RNGs of one process of a run."""
+
+    def __init__(
+        self,
+        config: Config,
+        run_dir: Path,
+        dist_info: Distributed | None = None,
+        progress: bool = True,
+        tensorboard: bool = True,
+    ) -> None:
+        self.config = config
+        self.run_dir = Path(run_dir)
+        self.dist = dist_info or Distributed()
+        self.progress = progress and self.dist.is_main
+        t = config.train
+        if t.batch_size % self.dist.world_size:
+            raise TrainError(
+                f"train.batch_size {t.batch_size} is not divisible by {self.dist.world_size} "
+                "processes"
+            )
+        if t.threads > 0:
+            torch.set_num_threads(t.threads)
+        self.device = pick_device(t.device, self.dist)
+        dataset = Path(config.data.dataset)
+        if not config.data.dataset:
+            raise TrainError("no dataset: give --dataset DIR or set data.dataset")
+        self.stats = load_stats(dataset)
+        self.features = len(config.data.features)
+        if list(self.stats.audio_feature_names[: self.features]) != list(config.data.features):
+            raise TrainError(
+                f"{dataset}: has features {list(self.stats.audio_feature_names)}, "
+                f"the config wants {config.data.features}"
+            )
+        self.train_split = load_split(dataset, "train")
+        self.dev_split = load_split(dataset, "dev")
+        self.sampler = WindowSampler(
+            self.train_split, self.stats, self.features, config.model.chunk_frames
+        )
+        self.wgan = t.objective == "wgan"
+
+        torch.manual_seed(t.seed)  # identical initial weights in every process
+        self.generator = Generator(config.generator_config()).to(self.device)
+        self.critic = Critic(config.critic_config()).to(self.device) if self.wgan else None
+        betas = (t.adam_beta1, t.adam_beta2)
+        self.opt_g = torch.optim.Adam(self.generator.parameters(), lr=t.lr_generator, betas=betas)
+        self.opt_c = (
+            torch.optim.Adam(self.critic.parameters(), lr=t.lr_critic, betas=betas)
+            if self.critic is not None
+            else None
+        )
+        # Each process draws its own noise, alphas and dropout masks.
+        torch.manual_seed(t.seed * 1000 + 1 + self.dist.rank)
+        if self.device.type == "cuda":
+            torch.cuda.manual_seed(t.seed * 1000 + 1 + self.dist.rank)
+        self.noise = torch.Generator().manual_seed(t.seed * 1000 + 500 + self.dist.rank)
+
+        self.g_model: nn.Module = self.generator
+        self.c_model: nn.Module | None = self.critic
+        if self.dist.enabled:
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.g_model = DistributedDataParallel(self.generator, device_ids=ids)
+            if self.critic is not None:
+                self.c_model = DistributedDataParallel(self.critic, device_ids=ids)
+
+        self.step = 0
+        self.elapsed_s = 0.0
+        self.best: dict[str, Any] = {"metric": "dev_kde_rotations", "value": None, "step": None}
+        self.corpus = str(dataset)
+
+    # -- one step -------------------------------------------------------------------------
+
+    def _batch(self, iteration: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        t = self.config.train
+        per = t.batch_size // self.dist.world_size
+        part = slice(self.dist.rank * per, (self.dist.rank + 1) * per)
+        audio, motion, first = self.sampler.batch(
+            t.seed, self.step, iteration, t.batch_size, t.first_chunk_fraction, part
+        )
+        return audio.to(self.device), motion.to(self.device), first.to(self.device)
+
+    def _noise(self, batch: int) -> torch.Tensor:
+        return torch.randn(batch, self.config.model.noise_dim, generator=self.noise).to(self.device)
+
+    def train_step(self) -> dict[str, float]:
+        t, s = self.config.train, self.config.model.seed_frames
+        self.generator.train()
+        out: dict[str, float] = {}
+        if self.wgan:
+            assert self.critic is not None and self.c_model is not None and self.opt_c is not None
+            self.critic.train()
+            for i in range(t.n_critic):
+                audio, real, first = self._batch(i)
+                seed = seed_poses(real, first, s)
+                with torch.no_grad():
+                    fake = self.g_model(audio, self._noise(len(real)), seed)
+                alpha = losses.interpolation_alpha(len(real), t.gp_alpha, self.noise, self.device)
+                c = losses.critic_losses(self.c_model, audio, real, fake, alpha, t.lambda_gp)
+                self.opt_c.zero_grad(set_to_none=True)
+                c["loss"].backward()
+                self.opt_c.step()
+            out.update(
+                loss_critic=c["loss"].item(),
+                wasserstein=c["wasserstein"].item(),
+                gradient_penalty=c["gradient_penalty"].item(),
+            )
+            self.critic.requires_grad_(False)
+            fake = self.g_model(audio, self._noise(len(real)), seed)
+            # The bare critic, not its DDP wrapper: no critic gradients to reduce here.
+            adversarial = losses.generator_adversarial_loss(self.critic(audio, fake))
+            self.critic.requires_grad_(True)
+        else:
+            audio, real, first = self._batch(0)
+            seed = seed_poses(real, first, s)
+            z = torch.zeros(len(real), self.config.model.noise_dim, device=self.device)
+            fake = self.g_model(audio, z, seed)
+            adversarial = losses.reconstruction_loss(fake, real, t.objective)
+        continuity = losses.continuity_loss(fake, seed, s, mask=~first)
+        loss_g = adversarial + t.lambda_continuity * continuity
+        self.opt_g.zero_grad(set_to_none=True)
+        loss_g.backward()
+        self.opt_g.step()
+        key = "adversarial" if self.wgan else t.objective
+        out.update({"loss_generator": loss_g.item(), key: adversarial.item()})
+        out["continuity"] = continuity.item()
+        self.step += 1
+        return out
+
+    # -- checkpoints ------------------------------------------------------------------------
+
+    def state(self, gather: bool = True) -> dict[str, Any]:
+        """The checkpoint. With `gather` (call it on every process) it holds each process's RNG
+        state; without, only this one's (enough to export or evaluate, not to resume DDP)."""
+        mine = rng_state(self.noise)
+        if gather and self.dist.enabled:
+            states: list[Any] = [None] * self.dist.world_size
+            dist.all_gather_object(states, mine)
+        else:
+            states = [mine]
+        return {
+            "config": self.config.to_dict(),
+            "step": self.step,
+            "elapsed_s": self.elapsed_s,
+            "generator": self.generator.state_dict(),
+            "critic": self.critic.state_dict() if self.critic is not None else None,
+            "opt_generator": self.opt_g.state_dict(),
+            "opt_critic": self.opt_c.state_dict() if self.opt_c is not None else None,
+            "rng": states,
+            "world_size": self.dist.world_size,
+            "best": dict(self.best),
+            "corpus": self.corpus,
+            "stats": {
+                "audio_feature_names": list(self.config.data.features),
+                "audio_mean": self.stats.audio_mean[: self.features].tolist(),
+                "audio_std": self.stats.audio_std[: self.features].tolist(),
+                "motion_mean": self.stats.motion_mean.tolist(),
+                "motion_std": self.stats.motion_std.tolist(),
+            },
+        }
+
+    def save(self, name: str, state: dict[str, Any] | None = None) -> None:
+        state = state if state is not None else self.state()
+        if self.dist.is_main:
+            save_checkpoint(self.run_dir / name, state)
+
+    def restore(self, path: Path) -> None:
+        state = load_checkpoint(path)
+        if (state["critic"] is None) != (self.critic is None):
+            raise TrainError(
+                f"{path}: was trained with another objective than {self.config.train.objective}"
+            )
+        self.generator.load_state_dict(state["generator"])
+        self.opt_g.load_state_dict(state["opt_generator"])
+        if self.critic is not None and self.opt_c is not None:
+            self.critic.load_state_dict(state["critic"])
+            self.opt_c.load_state_dict(state["opt_critic"])
+        self.step = int(state["step"])
+        self.elapsed_s = float(state.get("elapsed_s", 0.0))
+        self.best = dict(state["best"])
+        if state["world_size"] == self.dist.world_size == len(state["rng"]):
+            set_rng_state(state["rng"][self.dist.rank], self.noise)
+        elif self.dist.is_main:
+            print(
+                f"{path}: saved by {state['world_size']} processes, resumed by "
+                f"{self.dist.world_size}: the run continues but not bit for bit"
+            )
+
+    # -- evaluation -------------------------------------------------------------------------
+
+    def evaluate_dev(self) -> dict[str, float]:
+        """The periodic dev-set KDE (one generation, fixed noise); rank 0 only."""
+        from gesticulate_trainer.evaluate import dev_scores
+
+        return dev_scores(self.generator, self.dev_split, self.stats, self.config, self.device)
+
+    # -- the loop ---------------------------------------------------------------------------
+
+    def _should_stop(self, started: float) -> bool:
+        limit = self.config.train.max_minutes
+        if limit <= 0:
+            return False
+        stop = torch.tensor(
+            [1.0 if self.elapsed_s + time.monotonic() - started >= 60.0 * limit else 0.0]
+        )
+        if self.dist.enabled:
+            dist.broadcast(stop, 0)  # every process stops at the same step
+        return bool(stop.item())
+
+    def run(self) -> dict[str, Any]:
+        """Trains to `train.steps` (or the time limit); returns a summary."""
+        t = self.config.train
+        main = self.dist.is_main
+        if main:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            (self.run_dir / "config.toml").write_text(
+                to_toml(self.config, "Resolved configuration of this run (gesticulate-train).")
+            )
+        board = _TensorBoard(self.run_dir / "tensorboard" if main else None)
+        log = (self.run_dir / "log.jsonl").open("a") if main else None
+        bar = tqdm(
+            total=t.steps, initial=self.step, desc="train", unit="step", disable=not self.progress
+        )
+        started = time.monotonic()
+        elapsed_at_start = self.elapsed_s
+        first_step = self.step
+        last: dict[str, float] = {}
+        window: dict[str, float] = {}
+        window_steps = 0
+        try:
+            while self.step < t.steps:
+                if self._should_stop(started):
+                    break
+                values = self.train_step()
+                for key, value in values.items():
+                    window[key] = window.get(key, 0.0) + value
+                window_steps += 1
+                bar.update(1)
+                bar.set_postfix({k: f"{v:.3g}" for k, v in values.items()}, refresh=False)
+                if main and (self.step % t.log_every == 0 or self.step == t.steps):
+                    # Means over the steps since the last record: single steps are noisy.
+                    last = {k: v / window_steps for k, v in window.items()}
+                    window, window_steps = {}, 0
+                    self.elapsed_s = elapsed_at_start + time.monotonic() - started
+                    record = {"kind": "train", "step": self.step, "time_s": self.elapsed_s, **last}
+                    assert log is not None
+                    log.write(json.dumps(record) + "\n")
+                    log.flush()
+                    board.scalars({f"train/{k}": v for k, v in last.items()}, self.step)
+                if self.step % t.eval_every == 0 or self.step == t.steps:
+                    self._evaluate(board, log)
+                if self.step % t.checkpoint_every == 0:
+                    self.elapsed_s = elapsed_at_start + time.monotonic() - started
+                    self.save("last.pt")
+        finally:
+            bar.close()
+            board.close()
+        self.elapsed_s = elapsed_at_start + time.monotonic() - started
+        self.save("last.pt")
+        steps_done = self.step - first_step
+        summary = {
+            "step": self.step,
+            "steps_this_run": steps_done,
+            "seconds_this_run": time.monotonic() - started,
+            "steps_per_s": steps_done / max(time.monotonic() - started, 1e-9),
+            "best": self.best,
+            "last": last,
+            "parameters_generator": parameter_count(self.generator),
+        }
+        if log is not None:
+            log.write(json.dumps({"kind": "summary", **summary}) + "\n")
+            log.close()
+        return summary
+
+    def _evaluate(self, board: _TensorBoard, log: Any) -> None:
+        if not self.dist.is_main:
+            if self.dist.enabled:
+                dist.barrier()
+            return
+        scores = self.evaluate_dev()
+        record = {"kind": "dev", "step": self.step, **scores}
+        log.write(json.dumps(record) + "\n")
+        log.flush()
+        board.scalars({f"dev/{k}": v for k, v in scores.items()}, self.step)
+        value = scores.get("dev_kde_rotations")
+        improved = value is not None and np.isfinite(value)
+        improved = improved and (self.best["value"] is None or value > self.best["value"])
+        if improved:
+            self.best = {"metric": "dev_kde_rotations", "value": float(value), "step": self.step}
+        if self.dist.enabled:
+            dist.barrier()
+        if improved:
+            # Only rank 0 writes best.pt, with its own RNG state only: it is for export and
+            # evaluation; runs resume from last.pt.
+            save_checkpoint(self.run_dir / "best.pt", self.state(gather=False))
+
+
+def train(
+    config: Config,
+    run_dir: Path,
+    resume: Path | None = None,
+    progress: bool = True,
+    dist_info: Distributed | None = None,
+) -> dict[str, Any]:
+    """Runs (or resumes) training; under torchrun sets up the process group itself."""
+    dist_info = dist_info or distributed_from_env()
+    own_group = dist_info.enabled and not dist.is_initialized()
+    if own_group:
+        backend = "nccl" if pick_device(config.train.device, dist_info).type == "cuda" else "gloo"
+        dist.init_process_group(backend=backend)
+    try:
+        trainer = Trainer(config, run_dir, dist_info, progress=progress)
+        if resume is not None:
+            trainer.restore(resume)
+        return trainer.run()
+    finally:
+        if own_group:
+            dist.destroy_process_group()

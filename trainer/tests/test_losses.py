@@ -1,0 +1,73 @@
+"""WGAN-GP and continuity losses against hand-computed values."""
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+
+from gesticulate_trainer import losses
+
+
+def linear_critic(weight):
+    """D(audio, pose) = sum(weight * pose): its gradient w.r.t. the pose is `weight` everywhere."""
+    return lambda audio, pose: (pose * weight).sum(dim=(1, 2))
+
+
+def test_gradient_penalty_of_a_linear_critic_is_exact():
+    torch.manual_seed(0)
+    weight = torch.randn(1, 34, 36)
+    real, fake = torch.randn(5, 34, 36), torch.randn(5, 34, 36)
+    audio = torch.randn(5, 34, 3)
+    alpha = losses.interpolation_alpha(5, "sample", torch.Generator().manual_seed(1), "cpu")
+    out = losses.critic_losses(linear_critic(weight), audio, real, fake, alpha, lambda_gp=10.0)
+    expected_gp = (weight.norm() - 1.0) ** 2
+    torch.testing.assert_close(out["gradient_penalty"], expected_gp)
+    w = (real * weight).sum(dim=(1, 2)).mean() - (fake * weight).sum(dim=(1, 2)).mean()
+    torch.testing.assert_close(out["wasserstein"], w)
+    torch.testing.assert_close(out["loss"], -w + 10.0 * expected_gp)
+
+
+def test_gradient_penalty_is_taken_at_the_interpolated_points():
+    # D = sum(pose^2) / 2 has gradient pose: the penalty reveals where it was evaluated.
+    def critic(audio, pose):
+        return 0.5 * (pose**2).sum(dim=(1, 2))
+
+    real, fake = torch.full((2, 34, 36), 1.0), torch.zeros(2, 34, 36)
+    alpha = torch.tensor([0.25, 0.75]).reshape(2, 1, 1)
+    out = losses.critic_losses(critic, torch.zeros(2, 34, 3), real, fake, alpha, 1.0)
+    norms = alpha.flatten() * (34 * 36) ** 0.5
+    torch.testing.assert_close(out["gradient_penalty"], ((norms - 1) ** 2).mean())
+
+
+def test_alpha_per_sample_or_per_batch():
+    g = torch.Generator().manual_seed(0)
+    per_sample = losses.interpolation_alpha(64, "sample", g, "cpu").flatten()
+    per_batch = losses.interpolation_alpha(64, "batch", g, "cpu").flatten()
+    assert per_sample.unique().numel() == 64
+    assert per_batch.unique().numel() == 1
+    assert 0 <= per_sample.min() and per_sample.max() < 1
+
+
+def test_continuity_loss_is_huber_summed_over_seed_frames():
+    torch.manual_seed(0)
+    generated = torch.randn(3, 34, 36) * 2
+    seed = torch.zeros(3, 34, 36)
+    seed[:, :4] = torch.randn(3, 4, 36)
+    expected = F.huber_loss(generated[:, :4], seed[:, :4], reduction="sum", delta=1.0) / 3
+    torch.testing.assert_close(losses.continuity_loss(generated, seed, 4), expected)
+    # Frames after the seed never count.
+    changed = generated.clone()
+    changed[:, 4:] += 100
+    torch.testing.assert_close(losses.continuity_loss(changed, seed, 4), expected)
+    same = seed.clone()
+    assert losses.continuity_loss(same, seed, 4).item() == 0.0
+    # Masked samples (first chunks, no seed) are left out of the mean.
+    mask = torch.tensor([True, False, True])
+    per = F.huber_loss(generated[:, :4], seed[:, :4], reduction="none").sum(dim=(1, 2))
+    torch.testing.assert_close(
+        losses.continuity_loss(generated, seed, 4, mask), (per[0] + per[2]) / 2
+    )
+
+
+def test_reconstruction_losses():
+    a, b = torch.zeros(2, 3), torch.full((2, 3), 2.0)
+    assert losses.reconstruction_loss(a, b, "l1").item() == 2.0
+    assert losses.reconstruction_loss(a, b, "mse").item() == 4.0
