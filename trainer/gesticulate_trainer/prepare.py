@@ -10,7 +10,8 @@ resampled to 20 fps by slerp (`resample`), and paired with the 20 fps features o
 the Rust extractor (`features.model_features`). Feature frame k and motion frame k both sit at
 k * 0.05 s. The extractor returns ceil(duration / 50 ms) frames, so the two are cut to the
 shorter length; audio shorter than the motion by more than one frame is an error (a truncated or
-mismatched recording), extra audio after the motion ends is dropped.
+mismatched recording), extra audio after the motion ends is dropped (with a warning in the
+summary when it is more than 2 s and 10% of the audio, which usually means a wrong frame time).
 
 Split (by file, deterministic): files are grouped by utterance (from the labels; otherwise each
 file is its own group), so takes of the same speech never straddle splits. Group names are
@@ -46,6 +47,7 @@ DATASET_FORMAT_VERSION = 1
 SPLITS = ("train", "dev", "test")
 STD_FLOOR = 1e-4
 FAMILY_NAMES_UNKNOWN = -1
+MAX_SILENT_AUDIO_TAIL_S = 2.0
 
 # Where audio features come from (the Rust extractor; tests may count calls through it).
 FeaturesFn = Callable[[Path], np.ndarray]
@@ -127,9 +129,14 @@ def frame_labels(labels_path: Path, frames: int) -> np.ndarray:
 
 
 def load_pair(
-    pair: Pair, features_fn: FeaturesFn = _model_features
+    pair: Pair,
+    features_fn: FeaturesFn = _model_features,
+    warn: Callable[[str], None] = lambda message: None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(audio (n, 3), motion (n, 36), labels (n,)) of one pair at 20 fps, aligned."""
+    """(audio (n, 3), motion (n, 36), labels (n,)) of one pair at 20 fps, aligned.
+
+    Audio running on well past the motion's end is dropped with a call to `warn`.
+    """
     clip = bvh.read_bvh(pair.bvh)
     if clip.frame_count < 2:
         raise PrepareError(f"{pair.bvh}: has {clip.frame_count} frames, need at least 2")
@@ -145,6 +152,13 @@ def load_pair(
             f"for {len(motion) / skeleton.FPS:.2f} s of motion in {pair.bvh.name}"
         )
     n = min(len(audio), len(motion))
+    dropped_s = (len(audio) - n) / skeleton.FPS
+    if dropped_s > max(MAX_SILENT_AUDIO_TAIL_S, 0.1 * len(audio) / skeleton.FPS):
+        warn(
+            f"{pair.bvh}: motion covers {len(motion) / skeleton.FPS:.2f} s of the "
+            f"{len(audio) / skeleton.FPS:.2f} s in {pair.wav.name} (wrong frame time?); "
+            "the rest of the audio is dropped"
+        )
     motion = motion[:n].reshape(n, skeleton.POSE_DIM).astype(np.float32)
     audio = np.asarray(audio[:n], dtype=np.float32)
     if pair.labels is not None:
@@ -203,9 +217,10 @@ def prepare(
     pairs = find_pairs(input_dir)
     loaded: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     skipped: list[str] = []
+    warnings: list[str] = []
     for pair in tqdm(pairs, desc="prepare", unit="file", disable=not progress):
         try:
-            loaded[pair.file_id] = load_pair(pair, features_fn)
+            loaded[pair.file_id] = load_pair(pair, features_fn, warnings.append)
         except (PrepareError, bvh.BvhError) as error:
             if not skip_bad:
                 raise PrepareError(str(error)) from None
@@ -215,7 +230,12 @@ def prepare(
         raise PrepareError(f"{input_dir}: no usable pairs ({len(skipped)} skipped)")
     splits = split_pairs(pairs, dev_fraction, test_fraction, split_seed)
     out_dir.mkdir(parents=True, exist_ok=True)
-    summary: dict = {"input": str(input_dir), "skipped": skipped, "splits": {}}
+    summary: dict = {
+        "input": str(input_dir),
+        "skipped": skipped,
+        "warnings": warnings,
+        "splits": {},
+    }
     train_audio = train_motion = None
     for split, members in splits.items():
         items = [loaded[p.file_id] for p in members]

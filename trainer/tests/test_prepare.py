@@ -195,3 +195,17 @@ def test_skip_bad_keeps_the_good_files(corpus, tmp_path):
     summary = prepare(folder, tmp_path / "out", 0.0, 0.0, skip_bad=True, progress=False)
     assert summary["total"]["files"] == 2
     assert len(summary["skipped"]) == 1 and "LeftHand" in summary["skipped"][0]
+
+
+def test_motion_much_shorter_than_audio_is_reported(corpus, tmp_path):
+    folder = tmp_path / "fast"
+    ids = small_copy(corpus, folder, count=1)
+    path = folder / f"gesture{ids[0]}.bvh"
+    # Claim 40 fps for 24 fps motion: the motion now covers 60% of the audio.
+    lines = path.read_text().splitlines()
+    lines = ["Frame Time: 0.025" if ln.startswith("Frame Time") else ln for ln in lines]
+    path.write_text("\n".join(lines) + "\n")
+    summary = prepare(folder, tmp_path / "out", 0.0, 0.0, progress=False)
+    assert len(summary["warnings"]) == 1 and "wrong frame time?" in summary["warnings"][0]
+    clean = prepare(corpus, tmp_path / "out2", 0.2, 0.2, progress=False)
+    assert clean["warnings"] == []

@@ -54,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
         return 1
     for problem in summary["skipped"]:
         print(f"skipped: {problem}", file=sys.stderr)
+    for warning in summary["warnings"]:
+        print(f"warning: {warning}", file=sys.stderr)
     print(f"{args.out}: dataset from {args.corpus}")
     for split, s in {**summary["splits"], "total": summary["total"]}.items():
         print(f"  {split:5s} {s['files']:5d} files {s['frames']:9d} frames {s['hours']:8.3f} h")
