@@ -2,12 +2,13 @@
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.io import wavfile
 
-from gesticulate_trainer import bvh, dataset, resample
+from gesticulate_trainer import bvh, dataset, resample, rotations
 from gesticulate_trainer.cli import main
 from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
 from gesticulate_trainer.prepare import PrepareError, find_pairs, prepare, split_pairs
@@ -209,3 +210,35 @@ def test_motion_much_shorter_than_audio_is_reported(corpus, tmp_path):
     assert len(summary["warnings"]) == 1 and "wrong frame time?" in summary["warnings"][0]
     clean = prepare(corpus, tmp_path / "out2", 0.2, 0.2, progress=False)
     assert clean["warnings"] == []
+
+
+def test_reads_the_full_51_joint_takeuchi_hierarchy_at_100_fps(corpus, tmp_path):
+    """A file shaped like the real corpus: 51 joints, ZXY channels, 100 fps."""
+    hierarchy_path = (
+        Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
+    ) / "takeuchi_hierarchy_full.txt"
+    if not hierarchy_path.is_file():
+        pytest.skip(f"test asset {hierarchy_path} is absent")
+    full = bvh.read_bvh(hierarchy_path, require_motion=False)
+    source_id = sorted(corpus.glob("gesture*.bvh"))[0].stem.removeprefix("gesture")
+    take = bvh.model_rotvecs(bvh.read_bvh(corpus / f"gesture{source_id}.bvh"))
+    at_100 = resample.resample_rotvecs(take, 24.0, 100.0)
+    euler = rotations.rotvec_to_euler(at_100, "ZXY")
+    full.motion = np.zeros((len(at_100), full.motion.shape[1]))
+    for j, name in enumerate(bvh.skeleton.MODEL_JOINTS):
+        start = full.channel_start(full.joint_index(name))
+        full.motion[:, start : start + 3] = euler[:, j]
+    full.frame_time_s = 0.01
+    folder = tmp_path / "takeuchi"
+    folder.mkdir()
+    bvh.write_bvh(folder / "gesture1093.bvh", full)
+    shutil.copy(corpus / f"audio{source_id}.wav", folder / "audio1093.wav")
+    prepare(folder, tmp_path / "out", 0.0, 0.0, progress=False)
+    motion = dataset.load_split(tmp_path / "out", "train").motion
+    expected = resample.resample_rotvecs(take, 24.0, 20.0)[: len(motion)].reshape(-1, 36)
+    # 24 -> 100 -> 20 fps by slerp stays within a fraction of a degree of 24 -> 20 fps.
+    angle = rotations.geodesic_angle_rad(
+        rotations.rotvec_to_quat(motion.reshape(-1, 12, 3)),
+        rotations.rotvec_to_quat(expected.reshape(-1, 12, 3)),
+    )
+    assert np.degrees(angle).max() < 1.0
