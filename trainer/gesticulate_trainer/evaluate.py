@@ -10,7 +10,10 @@ error over the generations. Three spaces:
   Spine, plus the head top and the two middle-finger tips; the root is fixed), centimetres;
 - velocities: frame-to-frame differences of those positions times the frame rate, cm/s.
 The upper reference is the ground truth fitted on itself: as the authors do (its own kernel
-included, which flatters it) and leave-one-out (without).
+included, which flatters it) and leave-one-out (without). Both still let each frame's temporal
+neighbours, nearly identical to it, vouch for it; a third reference fits the KDE on the
+training split's ground truth instead, which is what a model that reproduced its training data
+exactly would score.
 
 Mode coverage (meaningful on the synthetic corpus, whose gestures include holds while talking):
 - still-while-voiced: fraction of voiced-speech frames whose effector speed is below
@@ -246,9 +249,11 @@ def evaluate_models(
     config: Config,
     device: torch.device | str = "cpu",
     progress: bool = False,
+    train_split: Split | None = None,
 ) -> dict[str, Any]:
-    """All metrics for the ground truth and each model on one split; also returns the raw
-    speeds needed for the plots under the key "_plots"."""
+    """All metrics for the ground truth and each model on one split (and the train-split
+    reference when `train_split` is given); also returns the raw speeds needed for the plots
+    under the key "_plots"."""
     e = config.eval
     truth = ground_truth(split)
     truth_spaces = spaces(truth)
@@ -271,6 +276,11 @@ def evaluate_models(
         },
         "models": {},
     }
+    if train_split is not None and train_split.file_ids:
+        train_spaces = spaces(ground_truth(train_split))
+        results["ground_truth"]["kde_train_split"] = {
+            s: _kde(train_spaces[s], truth_spaces[s], config).to_json() for s in SPACES
+        }
     plots: dict[str, Any] = {"truth_speed": truth_speed, "models": {}}
     for model in models:
         generations = []
@@ -336,6 +346,12 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
         + " | ".join(f"{gt['kde_leave_one_out'][s]['mean']:.2f}" for s in SPACES)
         + " |",
     ]
+    if "kde_train_split" in gt:
+        lines.append(
+            "| ground truth of the train split | "
+            + " | ".join(f"{gt['kde_train_split'][s]['mean']:.2f}" for s in SPACES)
+            + " |"
+        )
     for label, m in models.items():
         lines.append(f"| {label} | " + " | ".join(_fmt(m["kde"][s]) for s in SPACES) + " |")
     for label, m in models.items():

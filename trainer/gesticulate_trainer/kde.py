@@ -69,20 +69,36 @@ def fold_bounds(n: int, folds: int) -> list[tuple[int, int]]:
     return bounds
 
 
+class _Folds:
+    """Contiguous CV folds of one data set with their squared distances, computed once and
+    reused for every bandwidth tried."""
+
+    def __init__(self, data: np.ndarray, folds: int) -> None:
+        x = torch.as_tensor(np.asarray(data, dtype=np.float64))
+        if len(x) < folds:
+            raise ValueError(f"{len(x)} points cannot be split into {folds} folds")
+        self.dim = x.shape[1]
+        self.parts = []
+        for a, b in fold_bounds(len(x), folds):
+            train = torch.cat([x[:a], x[b:]])
+            self.parts.append((len(train), _squared_distances(x[a:b], train)))
+        self.cache: dict[float, float] = {}
+
+    def score(self, bandwidth: float) -> float:
+        if bandwidth not in self.cache:
+            per_fold = [
+                _log_density_from_d2(d2, n, self.dim, bandwidth).mean().item()
+                for n, d2 in self.parts
+            ]
+            self.cache[bandwidth] = float(np.mean(per_fold))
+        return self.cache[bandwidth]
+
+
 def cv_log_likelihood(data: np.ndarray, bandwidths: np.ndarray, folds: int = 3) -> np.ndarray:
     """Mean held-out log-likelihood per bandwidth over contiguous folds (GridSearchCV's score:
     the mean over folds of each fold's mean per-point log-likelihood)."""
-    x = torch.as_tensor(np.asarray(data, dtype=np.float64))
-    if len(x) < folds:
-        raise ValueError(f"{len(x)} points cannot be split into {folds} folds")
-    scores = np.zeros(len(bandwidths))
-    for a, b in fold_bounds(len(x), folds):
-        train = torch.cat([x[:a], x[b:]])
-        held = x[a:b]
-        d2 = _squared_distances(held, train)
-        for i, h in enumerate(bandwidths):
-            scores[i] += _log_density_from_d2(d2, len(train), x.shape[1], float(h)).mean().item()
-    return scores / folds
+    cv = _Folds(data, folds)
+    return np.array([cv.score(float(h)) for h in bandwidths])
 
 
 @dataclass(frozen=True)
@@ -110,10 +126,11 @@ def select_bandwidth(
     per_decade = (points - 1) / max(math.log10(grid_max / grid_min), 1e-12)
     lo, hi = math.log10(grid_min), math.log10(grid_max)
     widened = 0
+    cv = _Folds(data, folds)
     while True:
         count = int(round((hi - lo) * per_decade)) + 1
         grid = np.logspace(lo, hi, count)
-        scores = cv_log_likelihood(data, grid, folds)
+        scores = np.array([cv.score(float(h)) for h in grid])
         scores = np.where(np.isfinite(scores), scores, -np.inf)
         best = int(np.argmax(scores))
         at_edge = best in (0, len(grid) - 1)

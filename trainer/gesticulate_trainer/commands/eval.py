@@ -83,7 +83,10 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"evaluating {len(models)} model(s) on {dataset} ({args.split}, {split.frames} frames)"
         )
-        results = evaluate_models(models, split, config, device=args.device, progress=True)
+        reference = load_split(dataset, "train") if args.split != "train" else None
+        results = evaluate_models(
+            models, split, config, device=args.device, progress=True, train_split=reference
+        )
     except (CheckpointError, ConfigError, DatasetError) as error:
         return fail(str(error))
     out = args.out or args.checkpoints[0].parent / f"eval-{args.split}"
