@@ -236,9 +236,10 @@ def test_reads_the_full_51_joint_takeuchi_hierarchy_at_100_fps(corpus, tmp_path)
     prepare(folder, tmp_path / "out", 0.0, 0.0, progress=False)
     motion = dataset.load_split(tmp_path / "out", "train").motion
     expected = resample.resample_rotvecs(take, 24.0, 20.0)[: len(motion)].reshape(-1, 36)
-    # 24 -> 100 -> 20 fps by slerp stays within a fraction of a degree of 24 -> 20 fps.
+    # Every 20 fps instant is a 100 fps frame, slerped from the same 24 fps neighbours, so
+    # 24 -> 100 -> 20 fps equals 24 -> 20 fps up to the BVH's 6 decimals.
     angle = rotations.geodesic_angle_rad(
         rotations.rotvec_to_quat(motion.reshape(-1, 12, 3)),
         rotations.rotvec_to_quat(expected.reshape(-1, 12, 3)),
     )
-    assert np.degrees(angle).max() < 1.0
+    assert np.degrees(angle).max() < 1e-3
