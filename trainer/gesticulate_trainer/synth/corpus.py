@@ -151,6 +151,7 @@ def build_corpus(out_dir: Path, config: CorpusConfig, progress: bool = True) -> 
     manifest = {
         "generator": "gesticulate synthetic gesture corpus",
         "generator_version": GENERATOR_VERSION,
+        "espeak_ng": speech.espeak_version() if config.espeak else "",
         "config": {**asdict(config), "speech_dirs": [str(p) for p in config.speech_dirs]},
         "fps": config.fps,
         "family_names": list(gestures.FAMILIES),

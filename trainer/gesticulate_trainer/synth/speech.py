@@ -146,6 +146,14 @@ def espeak_available() -> bool:
     return shutil.which("espeak-ng") is not None
 
 
+def espeak_version() -> str:
+    """The `espeak-ng --version` line ("" when absent): synthesised audio depends on it."""
+    if not espeak_available():
+        return ""
+    result = subprocess.run(["espeak-ng", "--version"], capture_output=True, text=True, check=False)
+    return result.stdout.strip()
+
+
 def _ssml(sentences: list[str], rng: np.random.Generator) -> tuple[str, list[float]]:
     parts = []
     pauses_s = []
