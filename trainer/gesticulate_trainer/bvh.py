@@ -367,7 +367,8 @@ def model_rotvecs(bvh: Bvh) -> np.ndarray:
     relative to its nearest mapped model ancestor (the root for Spine), which folds in
     intermediate joints the model lacks (e.g. Spine2, Neck1). The root's own rotation is not
     part of the model. A file whose rest pose faces +Z (left arm along +X, as in CMU captures)
-    is turned half way round about Y so that it faces -Z like the model's skeleton.
+    is turned half way round about Y so that it faces -Z like the model's skeleton (the Rust
+    reader does not do this turn).
     """
     sources = map_model_joints(bvh)
     local = bvh.local_matrices()
