@@ -3,6 +3,8 @@
 # (rustfmt, clippy -D warnings, ruff), the Rust workspace tests (headless wgpu on lavapipe when
 # no GPU is present), the wasm32 build, and the trainer's pytest suite.
 set -euo pipefail
+# Nothing here reads standard input; closing it keeps tools that probe stdin (rustc -) clean.
+exec </dev/null
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/setup.sh
