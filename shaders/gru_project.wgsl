@@ -2,8 +2,8 @@
 // g[frame, row] = W_ih[row] . x[frame] + b_ih[row] for both directions (rows 0..6H: forward r,
 // z, n, then reverse r, z, n; PyTorch's weight_ih_l0 and weight_ih_l0_reverse stacked).
 //
-// One invocation per (row, frame) with vec4 loads and no shared memory (see
-// generator_input.wgsl for the design). Layer widths and weight offsets come from `layer`.
+// No shared memory, no barriers (see generator_input.wgsl for the design). Layer widths and
+// weight offsets come from `layer`.
 
 struct Dims {
     batch: u32,
@@ -53,21 +53,60 @@ struct Layer {
 @group(0) @binding(3) var<storage, read> x: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> g: array<f32>;
 
+// Register blocking: each invocation computes a 4-row x 4-frame block, so every vec4 it loads
+// feeds four dot products. On lavapipe a storage load is a per-lane gather and costs far more
+// than the arithmetic, so this cuts the time of the projection several-fold; on real GPUs the
+// 4 x 4 block still leaves thousands of invocations per dispatch.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let row = gid.x;
-    let frame = gid.y;
     let rows = 6u * dims.hidden;
-    if (row >= rows || frame >= dims.batch * dims.frames) {
+    let frames = dims.batch * dims.frames;
+    let row0 = gid.x * 4u;
+    let frame0 = gid.y * 4u;
+    if (row0 >= rows || frame0 >= frames) {
         return;
     }
     let quads = layer.in_width / 4u;
-    let w_base = layer.w_ih / 4u + row * quads;
-    let x_base = frame * quads;
-    var acc = vec4<f32>(0.0);
+    let w_base = layer.w_ih / 4u + row0 * quads;
+    // Frames past the end read the last frame and are not stored.
+    let last = frames - 1u;
+    let x0 = min(frame0, last) * quads;
+    let x1 = min(frame0 + 1u, last) * quads;
+    let x2 = min(frame0 + 2u, last) * quads;
+    let x3 = min(frame0 + 3u, last) * quads;
+    var acc0 = vec4<f32>(0.0); // frame0, rows row0..row0+3
+    var acc1 = vec4<f32>(0.0);
+    var acc2 = vec4<f32>(0.0);
+    var acc3 = vec4<f32>(0.0);
     for (var k = 0u; k < quads; k = k + 1u) {
-        acc = acc + weights[w_base + k] * x[x_base + k];
+        let w = mat4x4<f32>(
+            weights[w_base + k],
+            weights[w_base + quads + k],
+            weights[w_base + 2u * quads + k],
+            weights[w_base + 3u * quads + k],
+        );
+        // transpose(w) * x = the four rows' dot products with x.
+        acc0 = acc0 + x[x0 + k] * w;
+        acc1 = acc1 + x[x1 + k] * w;
+        acc2 = acc2 + x[x2 + k] * w;
+        acc3 = acc3 + x[x3 + k] * w;
     }
-    let b = weights[(layer.b_ih + row) >> 2u][(layer.b_ih + row) & 3u];
-    g[frame * rows + row] = acc.x + acc.y + acc.z + acc.w + b;
+    let bias = vec4<f32>(
+        weights[(layer.b_ih + row0) >> 2u][(layer.b_ih + row0) & 3u],
+        weights[(layer.b_ih + row0 + 1u) >> 2u][(layer.b_ih + row0 + 1u) & 3u],
+        weights[(layer.b_ih + row0 + 2u) >> 2u][(layer.b_ih + row0 + 2u) & 3u],
+        weights[(layer.b_ih + row0 + 3u) >> 2u][(layer.b_ih + row0 + 3u) & 3u],
+    );
+    let accs = array<vec4<f32>, 4>(acc0, acc1, acc2, acc3);
+    for (var f = 0u; f < 4u; f = f + 1u) {
+        let frame = frame0 + f;
+        if (frame < frames) {
+            let v = accs[f] + bias;
+            let o = frame * rows + row0;
+            g[o] = v.x;
+            g[o + 1u] = v.y;
+            g[o + 2u] = v.z;
+            g[o + 3u] = v.w;
+        }
+    }
 }

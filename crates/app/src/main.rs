@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Extract prosody (power and F0) from a WAV file as CSV.
     Features(cli::features::FeaturesArgs),
+    /// Generate gestures (motion as CSV, JSON or BVH) for a WAV file.
+    Synth(cli::synth::SynthArgs),
     /// Measure the speed of parts of the pipeline against baselines.
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Features(args) => cli::features::run(&args),
+        Command::Synth(args) => cli::synth::run(&args),
         Command::Bench(command) => cli::bench::run(&command),
     };
     match result {

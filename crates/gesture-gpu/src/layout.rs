@@ -100,6 +100,8 @@ fn pack_layer(data: &mut Vec<f32>, gru: &BiGru, gamma: &[f32], beta: &[f32]) -> 
 pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
     let a = &w.arch;
     for (name, width) in [
+        ("audio_hidden", a.audio_hidden),
+        ("noise_hidden", a.noise_hidden),
         ("gru input", a.gru_input()),
         ("gru_hidden", a.gru_hidden),
         ("out_hidden", a.out_hidden),
@@ -110,7 +112,13 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
             )));
         }
     }
-    if a.gru_hidden > MAX_HIDDEN || a.out_hidden > MAX_HIDDEN || a.pose_dim > MAX_HIDDEN {
+    let widest = [
+        a.gru_hidden,
+        a.out_hidden,
+        a.pose_dim,
+        a.audio_hidden + a.noise_hidden,
+    ];
+    if widest.iter().any(|&w| w > MAX_HIDDEN) {
         return Err(GpuError::Unsupported(format!(
             "layers wider than {MAX_HIDDEN}"
         )));

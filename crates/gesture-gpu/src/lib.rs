@@ -60,9 +60,10 @@ pub mod shaders {
 struct Stage {
     pipeline: wgpu::ComputePipeline,
     bind_group: wgpu::BindGroup,
-    /// Workgroups along x, and along y per chunk of the batch.
+    /// Workgroups along x; along y, `ceil(y_per_chunk * batch / y_block)`.
     x: u32,
     y_per_chunk: u32,
+    y_block: u32,
 }
 
 /// The generator on the GPU.
@@ -179,15 +180,17 @@ impl GpuGenerator {
                 entries: &entries,
             })
         };
-        let rows_groups = (6 * h).div_ceil(64) as u32;
+        // gru_project.wgsl: one invocation per 4 rows x 4 frames, 64 per workgroup.
+        let rows_groups = (6 * h / 4).div_ceil(64) as u32;
         let mut stages = vec![Stage {
             bind_group: bind(
                 &input_pipeline,
                 &[&dims_buffer, &weight_buffer, &inputs, &x0],
             ),
             pipeline: input_pipeline,
-            x: a.gru_input().div_ceil(64) as u32,
-            y_per_chunk: t as u32,
+            x: t as u32, // frames
+            y_per_chunk: 1,
+            y_block: 1,
         }];
         for (layer, layer_input) in layer_buffers.iter().zip([&x0, &xn]) {
             stages.push(Stage {
@@ -198,6 +201,7 @@ impl GpuGenerator {
                 pipeline: project_pipeline.clone(),
                 x: rows_groups,
                 y_per_chunk: t as u32,
+                y_block: 4,
             });
             stages.push(Stage {
                 bind_group: bind(
@@ -207,6 +211,7 @@ impl GpuGenerator {
                 pipeline: recurrent_pipeline.clone(),
                 x: 2, // directions
                 y_per_chunk: 1,
+                y_block: 1,
             });
             stages.push(Stage {
                 bind_group: bind(
@@ -216,6 +221,7 @@ impl GpuGenerator {
                 pipeline: norm_pipeline.clone(),
                 x: 1,
                 y_per_chunk: 1,
+                y_block: 1,
             });
         }
         stages.push(Stage {
@@ -226,6 +232,7 @@ impl GpuGenerator {
             pipeline: output_pipeline,
             x: t as u32, // frames
             y_per_chunk: 1,
+            y_block: 1,
         });
         debug_assert_eq!(stages.len() as u32, DISPATCHES_PER_BATCH);
         Ok(Self {
@@ -252,12 +259,29 @@ impl GpuGenerator {
     pub fn run(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
         let mut out = Vec::with_capacity(inputs.len());
         for batch in inputs.chunks(self.max_batch) {
-            out.extend(self.run_batch(batch)?);
+            out.extend(self.run_batch(batch, self.stages.len())?);
         }
         Ok(out)
     }
 
-    fn run_batch(&mut self, batch: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
+    /// Runs only the first `stage_limit` dispatches of a batch (outputs are then meaningless):
+    /// for per-kernel timings in `gesticulate bench generator --stages`.
+    pub fn run_first_stages(
+        &mut self,
+        batch: &[ChunkInput],
+        stage_limit: usize,
+    ) -> Result<(), GpuError> {
+        for part in batch.chunks(self.max_batch) {
+            self.run_batch(part, stage_limit)?;
+        }
+        Ok(())
+    }
+
+    fn run_batch(
+        &mut self,
+        batch: &[ChunkInput],
+        stage_limit: usize,
+    ) -> Result<Vec<Vec<f32>>, GpuError> {
         let a = self.arch;
         for input in batch {
             check_input(&a, input)?;
@@ -291,10 +315,11 @@ impl GpuGenerator {
                 label: Some("generator"),
                 timestamp_writes: None,
             });
-            for stage in &self.stages {
+            for stage in self.stages.iter().take(stage_limit) {
                 pass.set_pipeline(&stage.pipeline);
                 pass.set_bind_group(0, &stage.bind_group, &[]);
-                pass.dispatch_workgroups(stage.x, stage.y_per_chunk * n as u32, 1);
+                let y = (stage.y_per_chunk * n as u32).div_ceil(stage.y_block);
+                pass.dispatch_workgroups(stage.x, y, 1);
             }
         }
         let floats = n * a.chunk_frames * a.pose_dim;

@@ -30,21 +30,21 @@ pub enum ModelError {
 }
 
 impl ModelError {
-    pub(crate) fn manifest(field: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn manifest(field: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::Manifest {
             field: field.into(),
             reason: reason.into(),
         }
     }
 
-    pub(crate) fn tensor(name: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn tensor(name: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::Tensor {
             name: name.into(),
             reason: reason.into(),
         }
     }
 
-    pub(crate) fn input(what: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn input(what: impl Into<String>, reason: impl Into<String>) -> Self {
         Self::Input {
             what: what.into(),
             reason: reason.into(),

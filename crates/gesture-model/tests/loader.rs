@@ -53,6 +53,9 @@ fn serialise(tensors: &[(String, Dtype, Vec<usize>, Vec<u8>)]) -> Vec<u8> {
     safetensors::serialize(&views, None).expect("serialises")
 }
 
+/// A change to a manifest.
+type Mutation = Box<dyn Fn(&mut Value)>;
+
 fn error_text(result: Result<Model, ModelError>) -> String {
     match result {
         Ok(_) => panic!("a broken model was accepted"),
@@ -81,7 +84,7 @@ fn a_wrong_checksum_is_rejected() {
 #[test]
 fn manifest_field_errors_name_the_field() {
     let weights = serialise(&tensors());
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let cases: Vec<(&str, Mutation)> = vec![
         (
             "format_version",
             Box::new(|m| m["format_version"] = 99.into()),

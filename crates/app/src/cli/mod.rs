@@ -7,7 +7,9 @@ use anyhow::{Context, Result};
 
 pub mod bench;
 pub mod bench_features;
+pub mod bench_generator;
 pub mod features;
+pub mod synth;
 
 /// Writes `bytes` to `out`, or to standard output when `out` is `-`.
 ///

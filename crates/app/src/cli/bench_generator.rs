@@ -1,0 +1,282 @@
+//! `gesticulate bench generator`: the generator on the GPU against the CPU reference and PyTorch.
+//!
+//! All in one run on the same machine and the same weights: per-chunk latency at batch 1,
+//! throughput at batch `--batch` (default 16), the CPU reference (one thread), and PyTorch on
+//! CPU through the trainer's Python environment; then a whole `--file-s` second file chunk by
+//! chunk, as `gesticulate synth` does it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use gesture_gpu::{headless_device, GpuGenerator, DISPATCHES_PER_BATCH};
+use gesture_model::noise::chunk_noise;
+use gesture_model::synth::{chunk_count, synthesize, Smoothing};
+use gesture_model::{ChunkInput, CpuGenerator, Model};
+
+/// Benchmark the generator: WGSL on the adapter found, CPU reference, PyTorch CPU.
+///
+/// Run from the repository root, so the trainer's Python environment and the bundled model's
+/// manifest (`crates/gesture-model/assets/default.json`) are found.
+#[derive(Debug, Args)]
+pub struct BenchGeneratorArgs {
+    /// Model manifest [default: the bundled model].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Batch size of the throughput figures.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Timed repetitions of each measurement (the median is printed).
+    #[arg(long, default_value_t = 10)]
+    pub repeats: usize,
+    /// Length of the whole-file measurement, in seconds of audio.
+    #[arg(long, default_value_t = 60.0)]
+    pub file_s: f64,
+    /// Python with torch and the trainer installed [default: trainer/.venv/bin/python].
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// Skip the PyTorch baseline.
+    #[arg(long)]
+    pub no_torch: bool,
+    /// Also time the GPU dispatches one by one (B=1 and B=--batch), by running the first k.
+    #[arg(long)]
+    pub stages: bool,
+}
+
+const BUNDLED_MANIFEST: &str = "crates/gesture-model/assets/default.json";
+
+fn median_s(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut times = Vec::with_capacity(repeats);
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        f()?;
+        times.push(start.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
+    let a = model.manifest.architecture;
+    (0..count as u64)
+        .map(|k| {
+            let mut seed = chunk_noise(3, k, a.chunk_frames * a.pose_dim);
+            seed[a.seed_frames * a.pose_dim..].fill(0.0);
+            ChunkInput {
+                audio: chunk_noise(1, k, a.chunk_frames * a.audio_dim),
+                z: chunk_noise(2, k, a.noise_dim),
+                seed,
+            }
+        })
+        .collect()
+}
+
+fn row(name: &str, latency_s: Option<f64>, batch_s: Option<f64>, batch: usize, note: &str) {
+    let ms = |v: Option<f64>| v.map_or("-".into(), |s| format!("{:9.2}", s * 1e3));
+    let per_s = batch_s.map_or("-".into(), |s| format!("{:9.1}", batch as f64 / s));
+    println!("{name:<26} {:>12} {:>14} {note}", ms(latency_s), per_s);
+}
+
+pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
+    if args.batch == 0 {
+        bail!("--batch must be at least 1");
+    }
+    let model = super::synth::load_model(args.model.as_deref())?;
+    let manifest_path = args
+        .model
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(BUNDLED_MANIFEST));
+    let batch = args.batch;
+    let one = inputs(&model, 1);
+    let many = inputs(&model, batch);
+    println!(
+        "generator: {} parameters, chunk {} frames; B = {batch} for throughput; median of {}",
+        model.weights.parameter_count(),
+        model.manifest.chunk.chunk_frames,
+        args.repeats
+    );
+    println!(
+        "{:<26} {:>12} {:>14}",
+        "",
+        "ms/chunk B=1",
+        format!("chunks/s B={batch}")
+    );
+
+    let device = headless_device(false);
+    match &device {
+        Ok(d) => {
+            let mut gpu1 = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
+            let mut gpu_b = GpuGenerator::new(&d.device, &d.queue, &model.weights, batch)?;
+            gpu1.run(&one)?; // warm-up: shader compilation happens on first use
+            gpu_b.run(&many)?;
+            let latency = median_s(args.repeats, || Ok(gpu1.run(&one).map(drop)?))?;
+            let batch_s = median_s(args.repeats, || Ok(gpu_b.run(&many).map(drop)?))?;
+            let note = format!(
+                "{DISPATCHES_PER_BATCH} dispatches per batch, on {}",
+                d.info.name
+            );
+            row(
+                "WGSL generator (GPU)",
+                Some(latency),
+                Some(batch_s),
+                batch,
+                &note,
+            );
+            if args.stages {
+                stage_times(&mut gpu1, &mut gpu_b, &one, &many, args.repeats)?;
+            }
+        }
+        Err(error) => println!("WGSL generator (GPU): skipped, {error}"),
+    }
+
+    let cpu = CpuGenerator::new(model.weights.clone());
+    let latency = median_s(args.repeats, || Ok(cpu.forward(&one[0]).map(drop)?))?;
+    let batch_s = median_s(args.repeats.div_ceil(4), || {
+        many.iter().try_for_each(|i| cpu.forward(i).map(drop))?;
+        Ok(())
+    })?;
+    row(
+        "CPU reference (1 thread)",
+        Some(latency),
+        Some(batch_s),
+        batch,
+        "",
+    );
+
+    if !args.no_torch {
+        let python = args
+            .python
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("trainer/.venv/bin/python"));
+        match time_torch(&python, &manifest_path, batch, args.repeats) {
+            Ok((latency, batch_s, threads)) => row(
+                "PyTorch CPU (eval)",
+                Some(latency),
+                Some(batch_s),
+                batch,
+                &format!("{threads} threads"),
+            ),
+            Err(error) => println!("PyTorch CPU: skipped, {error:#}"),
+        }
+    }
+
+    // A whole file, chunk by chunk (seeds depend on the previous chunk, so B = 1).
+    let frames = (args.file_s * 20.0).round() as usize;
+    let features: Vec<[f32; 3]> = (0..frames)
+        .map(|t| {
+            [
+                -30.0 + 10.0 * (t as f32 * 0.3).sin(),
+                55.0 + 3.0 * (t as f32 * 0.1).cos(),
+                0.6,
+            ]
+        })
+        .collect();
+    let chunks = chunk_count(
+        frames,
+        model.manifest.chunk.chunk_frames,
+        model.manifest.chunk.hop_frames,
+    );
+    let smoothing = Smoothing::ZeroPhase { cutoff_hz: 2.5 };
+    let file_row = |name: &str, generator: &mut dyn gesture_model::ChunkGenerator| -> Result<()> {
+        let start = Instant::now();
+        synthesize(&model.manifest, generator, &features, &[0], smoothing)?;
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "{name:<26} {:.3} s for a {:.0} s file ({chunks} chunks, {:.0}x real time)",
+            s,
+            args.file_s,
+            args.file_s / s
+        );
+        Ok(())
+    };
+    if let Ok(d) = &device {
+        let mut gpu = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
+        gpu.run(&one)?;
+        file_row("whole file, GPU", &mut gpu)?;
+    }
+    file_row(
+        "whole file, CPU reference",
+        &mut CpuGenerator::new(model.weights.clone()),
+    )?;
+    Ok(())
+}
+
+/// Time of each dispatch, as the difference of running the first k and the first k - 1.
+fn stage_times(
+    gpu1: &mut GpuGenerator,
+    gpu_b: &mut GpuGenerator,
+    one: &[ChunkInput],
+    many: &[ChunkInput],
+    repeats: usize,
+) -> Result<()> {
+    const NAMES: [&str; 8] = [
+        "input MLPs",
+        "GRU-1 projection",
+        "GRU-1 recurrence",
+        "LayerNorm 1",
+        "GRU-2 projection",
+        "GRU-2 recurrence",
+        "LayerNorm 2",
+        "output MLP",
+    ];
+    let mut previous = [0.0f64; 2];
+    for (k, name) in (0..=NAMES.len()).zip(std::iter::once("submit + readback").chain(NAMES)) {
+        let t1 = median_s(repeats, || Ok(gpu1.run_first_stages(one, k)?))?;
+        let tb = median_s(repeats, || Ok(gpu_b.run_first_stages(many, k)?))?;
+        println!(
+            "  {name:<24} {:>9.2} ms (B=1) {:>9.2} ms (B={})",
+            (t1 - previous[0]) * 1e3,
+            (tb - previous[1]) * 1e3,
+            many.len()
+        );
+        previous = [t1, tb];
+    }
+    Ok(())
+}
+
+/// PyTorch latency (B=1), batch time and thread count, measured by the trainer's Python.
+fn time_torch(
+    python: &Path,
+    manifest: &Path,
+    batch: usize,
+    repeats: usize,
+) -> Result<(f64, f64, u32)> {
+    let script = r#"
+import sys, time, torch
+from pathlib import Path
+from gesticulate_trainer.export import load_exported
+model, _ = load_exported(Path(sys.argv[1]))
+batch, repeats = int(sys.argv[2]), int(sys.argv[3])
+c = model.config
+def timed(b):
+    audio = torch.randn(b, c.chunk_frames, c.audio_dim)
+    z = torch.randn(b, c.noise_dim)
+    seed = torch.zeros(b, c.chunk_frames, c.pose_dim)
+    with torch.inference_mode():
+        model(audio, z, seed)
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter(); model(audio, z, seed); times.append(time.perf_counter() - t)
+    return sorted(times)[len(times) // 2]
+print(timed(1), timed(batch), torch.get_num_threads())
+"#;
+    let output = Command::new(python)
+        .args(["-c", script])
+        .arg(manifest)
+        .arg(batch.to_string())
+        .arg(repeats.to_string())
+        .env("PYTHONPATH", "trainer")
+        .output()
+        .with_context(|| format!("running {}", python.display()))?;
+    if !output.status.success() {
+        bail!("{}", String::from_utf8_lossy(&output.stderr).trim());
+    }
+    let text = String::from_utf8_lossy(&output.stdout);
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    let [latency, batch_s, threads] = fields[..] else {
+        bail!("unexpected output from the PyTorch timing: {text:?}");
+    };
+    Ok((latency.parse()?, batch_s.parse()?, threads.parse()?))
+}

@@ -1,0 +1,186 @@
+//! `gesticulate synth`: speech in, motion out (CSV, JSON or BVH).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use gesture_gpu::{headless_device, GpuGenerator};
+use gesture_model::filter::DEFAULT_CUTOFF_HZ;
+use gesture_model::skeleton::MODEL_JOINTS;
+use gesture_model::synth::{synthesize, Pose, Smoothing};
+use gesture_model::{ChunkGenerator, CpuGenerator, Model};
+use prosody::ProsodyConfig;
+
+/// Longest input accepted, in seconds.
+const MAX_INPUT_S: f64 = 3600.0;
+
+/// Generate gestures for a WAV file.
+///
+/// Extracts prosody, runs the generator chunk by chunk (on the GPU when an adapter is found,
+/// else on the CPU reference) and writes 20 fps motion: `.csv` (time and 36 rotation-vector
+/// columns, radians), `.json` or `.bvh` (Takeuchi skeleton), chosen by the extension of
+/// `--out`. The same seed always gives the same motion.
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Input WAV file.
+    pub input: PathBuf,
+    /// Output file: `.csv`, `.json` or `.bvh`.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Noise seed: each seed is a different, equally plausible gesture.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Model manifest (`<name>.json` next to `<name>.safetensors`); default: the bundled model.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Use the CPU reference generator even when a GPU adapter exists.
+    #[arg(long)]
+    pub cpu: bool,
+    /// Cut-off of the zero-phase low-pass in Hz; 0 disables smoothing.
+    #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
+    pub cutoff_hz: f32,
+}
+
+/// Output formats, by file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Csv,
+    Json,
+    Bvh,
+}
+
+fn format_of(path: &Path) -> Result<Format> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("csv") => Ok(Format::Csv),
+        Some("json") => Ok(Format::Json),
+        Some("bvh") => Ok(Format::Bvh),
+        _ => bail!(
+            "--out {}: the extension must be .csv, .json or .bvh",
+            path.display()
+        ),
+    }
+}
+
+/// The model named by `--model`, or the bundled one.
+pub fn load_model(path: Option<&Path>) -> Result<Model> {
+    match path {
+        Some(p) => Model::load(p).with_context(|| format!("loading model {}", p.display())),
+        None => Model::bundled().context("loading the bundled model"),
+    }
+}
+
+/// The GPU generator when an adapter exists (and `cpu` is not forced), else the CPU reference.
+pub fn generator(model: &Model, cpu: bool, max_batch: usize) -> (Box<dyn ChunkGenerator>, String) {
+    let reference =
+        || Box::new(CpuGenerator::new(model.weights.clone())) as Box<dyn ChunkGenerator>;
+    if cpu {
+        return (reference(), "CPU reference".into());
+    }
+    let gpu = headless_device(false).and_then(|d| {
+        let generator = GpuGenerator::new(&d.device, &d.queue, &model.weights, max_batch)?;
+        Ok((generator, d.info.name))
+    });
+    match gpu {
+        Ok((generator, name)) => (Box::new(generator), format!("GPU ({name})")),
+        Err(error) => {
+            eprintln!("gesticulate: {error}; falling back to the CPU reference generator");
+            (reference(), "CPU reference".into())
+        }
+    }
+}
+
+/// Model features (`[power_db, f0_semitone, voiced_fraction]` at 20 fps) of a WAV file.
+pub fn wav_features(path: &Path) -> Result<Vec<[f32; 3]>> {
+    let audio = prosody::wav::read_mono(path, MAX_INPUT_S)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let frames = prosody::extract_model_frames(
+        &audio.samples,
+        audio.sample_rate_hz,
+        &ProsodyConfig::default(),
+    )
+    .with_context(|| format!("analysing {}", path.display()))?;
+    Ok(frames.iter().map(|f| f.to_array()).collect())
+}
+
+pub fn run(args: &SynthArgs) -> Result<()> {
+    let format = format_of(&args.out)?;
+    if !(args.cutoff_hz.is_finite() && (0.0..10.0).contains(&args.cutoff_hz)) {
+        bail!("--cutoff-hz must be in 0 ..< 10 (the Nyquist frequency at 20 fps)");
+    }
+    let model = load_model(args.model.as_deref())?;
+    let features = wav_features(&args.input)?;
+    let (mut generator, backend) = generator(&model, args.cpu, 1);
+    let smoothing = if args.cutoff_hz > 0.0 {
+        Smoothing::ZeroPhase {
+            cutoff_hz: args.cutoff_hz,
+        }
+    } else {
+        Smoothing::None
+    };
+    let start = std::time::Instant::now();
+    let mut motions = synthesize(
+        &model.manifest,
+        generator.as_mut(),
+        &features,
+        &[args.seed],
+        smoothing,
+    )
+    .context("generating motion")?;
+    let motion = motions.pop().unwrap_or_default();
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let text = match format {
+        Format::Csv => to_csv(&motion),
+        Format::Json => to_json(&motion, args.seed, &model)?,
+        Format::Bvh => bail!("BVH output is not available in this build yet; use .csv or .json"),
+    };
+    super::write_output(&args.out.to_string_lossy(), text.as_bytes())?;
+    eprintln!(
+        "{}: {} frames ({:.2} s) with seed {} on the {backend} in {elapsed_s:.3} s",
+        args.out.display(),
+        motion.len(),
+        motion.len() as f64 / 20.0,
+        args.seed
+    );
+    Ok(())
+}
+
+/// Column names of the CSV output after `time_s`.
+pub fn csv_columns() -> Vec<String> {
+    MODEL_JOINTS
+        .iter()
+        .flat_map(|j| ["x", "y", "z"].map(|axis| format!("{j}_{axis}")))
+        .collect()
+}
+
+fn to_csv(motion: &[Pose]) -> String {
+    let mut text = format!("time_s,{}\n", csv_columns().join(","));
+    for (i, pose) in motion.iter().enumerate() {
+        text.push_str(&format!("{:.2}", i as f64 / 20.0));
+        for v in pose {
+            text.push_str(&format!(",{v:.6}"));
+        }
+        text.push('\n');
+    }
+    text
+}
+
+fn to_json(motion: &[Pose], seed: u64, model: &Model) -> Result<String> {
+    // serde serialises arrays up to 32 long only.
+    let frames: Vec<&[f32]> = motion.iter().map(|p| p.as_slice()).collect();
+    let value = serde_json::json!({
+        "fps": 20,
+        "seed": seed,
+        "representation": "rotation_vector_rad",
+        "joints": MODEL_JOINTS,
+        "model": {
+            "provenance": model.manifest.provenance.kind,
+            "weights_sha256": model.manifest.weights_sha256,
+        },
+        "frames": frames,
+    });
+    Ok(serde_json::to_string(&value)? + "\n")
+}

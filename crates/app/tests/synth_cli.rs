@@ -1,0 +1,176 @@
+//! `gesticulate synth` end to end: formats, seeds, GPU against CPU, models and errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn gesticulate(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gesticulate"))
+        .args(args)
+        .output()
+        .expect("the gesticulate binary runs")
+}
+
+fn speech(name: &str) -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/speech")
+        .join(name);
+    if path.is_file() {
+        Some(path)
+    } else {
+        eprintln!("skipping: shared test asset speech/{name} is absent");
+        None
+    }
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gesticulate-synth-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn synth(wav: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "synth",
+        wav.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    let result = gesticulate(&args);
+    let stderr = String::from_utf8_lossy(&result.stderr).into_owned();
+    assert!(result.status.success(), "synth failed: {stderr}");
+    stderr
+}
+
+/// Rows of a motion CSV (after the header), checking the header.
+fn read_csv(path: &Path) -> Vec<Vec<f32>> {
+    let text = std::fs::read_to_string(path).expect("CSV written");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header.len(), 37);
+    assert_eq!(header[..4], ["time_s", "Spine_x", "Spine_y", "Spine_z"]);
+    assert_eq!(header[36], "RightHand_z");
+    lines
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect()
+}
+
+#[test]
+fn csv_has_a_row_per_model_frame_and_seeds_reproduce() {
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("csv");
+    let (a, b, c) = (dir.join("a.csv"), dir.join("b.csv"), dir.join("c.csv"));
+    synth(&wav, &a, &["--seed", "7", "--cpu"]);
+    synth(&wav, &b, &["--seed", "7", "--cpu"]);
+    synth(&wav, &c, &["--seed", "8", "--cpu"]);
+    let rows = read_csv(&a);
+    // 3.095 s of audio at 20 fps.
+    assert!((61..=63).contains(&rows.len()), "{} rows", rows.len());
+    for (i, row) in rows.iter().enumerate() {
+        assert!((row[0] - i as f32 * 0.05).abs() < 1e-4);
+        assert!(row[1..].iter().all(|v| v.is_finite() && v.abs() < 10.0));
+    }
+    assert_eq!(
+        std::fs::read(&a).ok(),
+        std::fs::read(&b).ok(),
+        "same seed, same motion"
+    );
+    assert_ne!(
+        std::fs::read(&a).ok(),
+        std::fs::read(&c).ok(),
+        "another seed, another motion"
+    );
+}
+
+#[test]
+fn gpu_and_cpu_give_the_same_motion() {
+    let Some(wav) = speech("arctic_a0007.wav") else {
+        return;
+    };
+    let dir = temp_dir("gpu");
+    let (gpu, cpu) = (dir.join("gpu.csv"), dir.join("cpu.csv"));
+    let log = synth(&wav, &gpu, &["--seed", "3"]);
+    synth(&wav, &cpu, &["--seed", "3", "--cpu"]);
+    if log.contains("falling back") {
+        eprintln!("no GPU adapter: both runs used the CPU reference");
+    }
+    let (g, c) = (read_csv(&gpu), read_csv(&cpu));
+    assert_eq!(g.len(), c.len());
+    let worst = g
+        .iter()
+        .flatten()
+        .zip(c.iter().flatten())
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    // Radians after de-normalisation, chained over chunks through the seed poses.
+    assert!(worst < 1e-3, "GPU and CPU motion differ by {worst} rad");
+}
+
+#[test]
+fn json_output_and_an_explicit_model() {
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("json");
+    let out = dir.join("m.json");
+    let tiny = Path::new(env!("CARGO_MANIFEST_DIR")).join("../gesture-model/tests/data/tiny.json");
+    synth(
+        &wav,
+        &out,
+        &[
+            "--model",
+            tiny.to_str().expect("utf-8"),
+            "--cpu",
+            "--cutoff-hz",
+            "0",
+        ],
+    );
+    let value: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&out).expect("written")).expect("valid JSON");
+    assert_eq!(value["fps"], 20);
+    assert_eq!(value["joints"].as_array().map(Vec::len), Some(12));
+    let frames = value["frames"].as_array().expect("frames");
+    assert!((61..=63).contains(&frames.len()));
+    assert!(frames
+        .iter()
+        .all(|f| f.as_array().map(Vec::len) == Some(36)));
+}
+
+#[test]
+fn bad_arguments_are_errors() {
+    let dir = temp_dir("errors");
+    let out = dir.join("x.txt");
+    let result = gesticulate(&[
+        "synth",
+        "missing.wav",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(!result.status.success());
+    assert!(String::from_utf8_lossy(&result.stderr).contains(".csv, .json or .bvh"));
+    let csv = dir.join("x.csv");
+    let result = gesticulate(&[
+        "synth",
+        "missing.wav",
+        "--out",
+        csv.to_str().expect("utf-8"),
+    ]);
+    assert!(!result.status.success());
+    assert!(String::from_utf8_lossy(&result.stderr).contains("missing.wav"));
+    let bad_model = dir.join("nope.json");
+    std::fs::write(&bad_model, "{}").expect("write");
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let result = gesticulate(&[
+        "synth",
+        wav.to_str().expect("utf-8"),
+        "--out",
+        csv.to_str().expect("utf-8"),
+        "--model",
+        bad_model.to_str().expect("utf-8"),
+    ]);
+    assert!(!result.status.success());
+    assert!(String::from_utf8_lossy(&result.stderr).contains("loading model"));
+}
