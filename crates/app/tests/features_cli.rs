@@ -149,3 +149,42 @@ fn every_subcommand_has_help() {
         );
     }
 }
+
+#[cfg(unix)]
+#[test]
+fn writing_to_a_named_pipe_streams_into_it_and_leaves_it_in_place() {
+    // Renaming a finished file onto the target would replace a pipe or a device such as
+    // /dev/null with a regular file; special files must be written in place.
+    use std::os::unix::fs::FileTypeExt;
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("fifo");
+    let fifo = dir.join("features.pipe");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("skipping: mkfifo is not available");
+        return;
+    }
+    let reader_path = fifo.clone();
+    let reader =
+        std::thread::spawn(move || std::fs::read_to_string(reader_path).expect("read pipe"));
+    let out = gesticulate(&[
+        "features",
+        wav.to_str().expect("utf-8 path"),
+        "--out",
+        fifo.to_str().expect("utf-8 path"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = reader.join().expect("reader thread");
+    assert!(text.starts_with("time_s,power_db,f0_hz,f0_semitone,voiced\n"));
+    let kind = std::fs::metadata(&fifo)
+        .expect("pipe still exists")
+        .file_type();
+    assert!(kind.is_fifo(), "the pipe was replaced by a regular file");
+    std::fs::remove_dir_all(dir).ok();
+}

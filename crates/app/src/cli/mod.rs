@@ -9,12 +9,14 @@ pub mod bench;
 pub mod bench_features;
 pub mod bench_generator;
 pub mod features;
+pub mod render;
 pub mod synth;
 
 /// Writes `bytes` to `out`, or to standard output when `out` is `-`.
 ///
-/// A file is written next to its target and renamed into place, so a failure never leaves a
-/// half-written file (or destroys an older one).
+/// A regular file is written next to its target and renamed into place, so a failure never
+/// leaves a half-written file (or destroys an older one). Anything else that already exists
+/// (`/dev/null`, a named pipe) is written to directly: renaming onto it would replace it.
 pub fn write_output(out: &str, bytes: &[u8]) -> Result<()> {
     if out == "-" {
         let mut stdout = std::io::stdout().lock();
@@ -24,7 +26,16 @@ pub fn write_output(out: &str, bytes: &[u8]) -> Result<()> {
         return stdout.flush().context("writing to standard output");
     }
     let path = Path::new(out);
-    let tmp = path.with_extension("partial");
+    let special = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
+    if special {
+        return std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()));
+    }
+    let mut tmp_name = path.as_os_str().to_owned();
+    tmp_name.push(".partial");
+    let tmp = std::path::PathBuf::from(tmp_name);
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("moving output into {}", path.display()))
+    std::fs::rename(&tmp, path).with_context(|| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("moving output into {}", path.display())
+    })
 }
