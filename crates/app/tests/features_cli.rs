@@ -180,11 +180,12 @@ fn writing_to_a_named_pipe_streams_into_it_and_leaves_it_in_place() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = reader.join().expect("reader thread");
-    assert!(text.starts_with("time_s,power_db,f0_hz,f0_semitone,voiced\n"));
+    // Checked before joining: a replaced pipe would leave the reader blocked for ever.
     let kind = std::fs::metadata(&fifo)
         .expect("pipe still exists")
         .file_type();
     assert!(kind.is_fifo(), "the pipe was replaced by a regular file");
+    let text = reader.join().expect("reader thread");
+    assert!(text.starts_with("time_s,power_db,f0_hz,f0_semitone,voiced\n"));
     std::fs::remove_dir_all(dir).ok();
 }
