@@ -138,6 +138,32 @@ fn json_output_and_an_explicit_model() {
 }
 
 #[test]
+fn bvh_output_reads_back_as_the_same_motion() {
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("bvh");
+    let (bvh, csv) = (dir.join("m.bvh"), dir.join("m.csv"));
+    synth(&wav, &bvh, &["--seed", "5", "--cpu"]);
+    synth(&wav, &csv, &["--seed", "5", "--cpu"]);
+    let text = std::fs::read_to_string(&bvh).expect("BVH written");
+    let motion = gesture_model::bvh::read_motion(&text).expect("our BVH parses");
+    assert!((motion.fps - 20.0).abs() < 1e-3);
+    let rows = read_csv(&csv);
+    assert_eq!(motion.frames.len(), rows.len());
+    for (pose, row) in motion.frames.iter().zip(&rows) {
+        for (j, joint) in pose.chunks(3).enumerate() {
+            let want = glam::Vec3::from_slice(&row[1 + 3 * j..4 + 3 * j]);
+            let got = glam::Vec3::from_slice(joint);
+            let q = gesture_model::rotation::rotvec_to_quat(want);
+            let r = gesture_model::rotation::rotvec_to_quat(got);
+            // Euler degrees are written with limited precision.
+            assert!(q.angle_between(r) < 1e-3, "joint {j}: {want} vs {got}");
+        }
+    }
+}
+
+#[test]
 fn bad_arguments_are_errors() {
     let dir = temp_dir("errors");
     let out = dir.join("x.txt");

@@ -135,7 +135,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     let text = match format {
         Format::Csv => to_csv(&motion),
         Format::Json => to_json(&motion, args.seed, &model)?,
-        Format::Bvh => bail!("BVH output is not available in this build yet; use .csv or .json"),
+        Format::Bvh => gesture_model::bvh::write_motion(&motion, 20.0),
     };
     super::write_output(&args.out.to_string_lossy(), text.as_bytes())?;
     eprintln!(
