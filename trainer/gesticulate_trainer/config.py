@@ -93,8 +93,8 @@ class TrainConfig:
     # torch.set_num_threads (0: leave torch's default).
     threads: int = 0
     log_every: int = 10
-    checkpoint_every: int = 500
-    eval_every: int = 500
+    checkpoint_every: int = 100
+    eval_every: int = 100
 
 
 @dataclass

@@ -191,6 +191,8 @@ class Trainer:
         if t.threads > 0:
             torch.set_num_threads(t.threads)
         self.device = pick_device(t.device, self.dist)
+        if self.device.type == "cuda":
+            torch.cuda.set_device(self.device)  # nccl collectives use the current device
         dataset = Path(config.data.dataset)
         if not config.data.dataset:
             raise TrainError("no dataset: give --dataset DIR or set data.dataset")
@@ -364,12 +366,13 @@ class Trainer:
 
     # -- the loop ---------------------------------------------------------------------------
 
-    def _should_stop(self, started: float) -> bool:
+    def _should_stop(self, elapsed_s: float) -> bool:
         limit = self.config.train.max_minutes
         if limit <= 0:
             return False
         stop = torch.tensor(
-            [1.0 if self.elapsed_s + time.monotonic() - started >= 60.0 * limit else 0.0]
+            [1.0 if elapsed_s >= 60.0 * limit else 0.0],
+            device=self.device,  # nccl broadcasts CUDA tensors only
         )
         if self.dist.enabled:
             dist.broadcast(stop, 0)  # every process stops at the same step
@@ -395,9 +398,10 @@ class Trainer:
         last: dict[str, float] = {}
         window: dict[str, float] = {}
         window_steps = 0
+        evaluated_at = self.step
         try:
             while self.step < t.steps:
-                if self._should_stop(started):
+                if self._should_stop(elapsed_at_start + time.monotonic() - started):
                     break
                 values = self.train_step()
                 for key, value in values.items():
@@ -417,9 +421,12 @@ class Trainer:
                     board.scalars({f"train/{k}": v for k, v in last.items()}, self.step)
                 if self.step % t.eval_every == 0 or self.step == t.steps:
                     self._evaluate(board, log)
+                    evaluated_at = self.step
                 if self.step % t.checkpoint_every == 0:
                     self.elapsed_s = elapsed_at_start + time.monotonic() - started
                     self.save("last.pt")
+            if self.step != evaluated_at:  # stopped by the time limit between evaluations
+                self._evaluate(board, log)
         finally:
             bar.close()
             board.close()
@@ -474,8 +481,10 @@ def train(
     dist_info = dist_info or distributed_from_env()
     own_group = dist_info.enabled and not dist.is_initialized()
     if own_group:
-        backend = "nccl" if pick_device(config.train.device, dist_info).type == "cuda" else "gloo"
-        dist.init_process_group(backend=backend)
+        device = pick_device(config.train.device, dist_info)
+        if device.type == "cuda":
+            torch.cuda.set_device(device)
+        dist.init_process_group(backend="nccl" if device.type == "cuda" else "gloo")
     try:
         trainer = Trainer(config, run_dir, dist_info, progress=progress)
         if resume is not None:

@@ -157,3 +157,21 @@ def test_bad_input_gives_a_message_not_a_traceback(tmp_path, capsys):
     assert "unknown key 'train.nope'" in capsys.readouterr().err
     assert main(["train", "--run-dir", str(tmp_path / "r"), "--resume"]) == 1
     assert "last.pt: no such checkpoint" in capsys.readouterr().err
+
+
+def test_time_limit_stops_resumably(dataset, tmp_path):
+    run = tmp_path / "timed"
+    # 3 ms: the limit is reached after the first step.
+    summary = train(tiny_config(dataset, "train.max_minutes=0.00005"), run, progress=False)
+    assert 1 <= summary["step"] < 40
+    state = load_checkpoint(run / "last.pt")
+    assert state["step"] == summary["step"] and state["elapsed_s"] > 0.003
+    # Stopped between evaluations, it still evaluates the step it stopped at.
+    assert _records(run, "dev")[-1]["step"] == summary["step"]
+    # Resumed with the same limit, it has no time left and trains nothing.
+    assert main(["train", "--run-dir", str(run), "--resume", "--quiet"]) == 0
+    assert load_checkpoint(run / "last.pt")["step"] == summary["step"]
+    rc = main(
+        ["train", "--run-dir", str(run), "--resume", "--quiet", "--set", "train.max_minutes=0"]
+    )
+    assert rc == 0 and load_checkpoint(run / "last.pt")["step"] == 40
