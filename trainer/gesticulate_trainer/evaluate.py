@@ -22,7 +22,11 @@ Mode coverage (meaningful on the synthetic corpus, whose gestures include holds 
   and of the ground truth (0 same, 1 disjoint), plus the 1-D Wasserstein distance in cm/s;
 - diversity: mean distance (cm) between hand-tip positions of two generations for the same
   audio, averaged over frames and both hands; for the ground truth, between takes with
-  identical audio (the synthetic corpus has several per utterance).
+  identical audio (the synthetic corpus has several per utterance);
+- gesture classes (when the training split has family labels, as the synthetic corpus does):
+  the share of 1.5 s windows that `gesture_modes`' classifier, fitted on the training split,
+  assigns to each gesture class, and the total variation between a model's shares and the
+  ground truth's.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ import numpy as np
 import torch
 from scipy.stats import wasserstein_distance
 
-from gesticulate_trainer import kde, kinematics, motion_stats
+from gesticulate_trainer import gesture_modes, kde, kinematics, motion_stats
 from gesticulate_trainer.config import Config
 from gesticulate_trainer.dataset import Split, Stats
 from gesticulate_trainer.export import NormStats
@@ -281,12 +285,18 @@ def evaluate_models(
         results["ground_truth"]["kde_train_split"] = {
             s: _kde(train_spaces[s], truth_spaces[s], config).to_json() for s in SPACES
         }
+    classifier = _mode_classifier(train_split)
+    truth_classes = None
+    if classifier is not None:
+        truth_classes = gesture_modes.mode_histogram(classifier, truth)
+        results["ground_truth"]["gesture_classes"] = truth_classes
     plots: dict[str, Any] = {"truth_speed": truth_speed, "models": {}}
     for model in models:
         generations = []
         per_space: dict[str, list[float]] = {s: [] for s in SPACES}
         bandwidths: dict[str, list[float]] = {s: [] for s in SPACES}
-        still, tv, w1 = [], [], []
+        still, tv, w1, class_tv = [], [], [], []
+        classes: dict[str, list[float]] = {}
         for g in range(e.generations):
             if progress:
                 print(f"  {model.label}: generation {g + 1}/{e.generations}")
@@ -301,6 +311,11 @@ def evaluate_models(
             still.append(still_fraction(sp, masks))
             tv.append(total_variation(speed_histogram(sp), truth_hist))
             w1.append(wasserstein_distance(np.concatenate(sp), np.concatenate(truth_speed)))
+            if classifier is not None and truth_classes is not None:
+                shares = gesture_modes.mode_histogram(classifier, gen)
+                for c, v in shares.items():
+                    classes.setdefault(c, []).append(v)
+                class_tv.append(0.5 * sum(abs(shares[c] - truth_classes[c]) for c in shares))
             if g == 0:
                 plots["models"][model.label] = sp
         results["models"][model.label] = {
@@ -311,8 +326,23 @@ def evaluate_models(
             "speed_w1_cm_s": _mean_sem(w1),
             "diversity_cm": diversity_across_seeds(generations),
         }
+        if classes:
+            results["models"][model.label]["gesture_classes"] = {
+                c: float(np.mean(v)) for c, v in classes.items()
+            }
+            results["models"][model.label]["gesture_class_tv"] = _mean_sem(class_tv)
     results["_plots"] = plots
     return results
+
+
+def _mode_classifier(train_split: Split | None) -> gesture_modes.ModeClassifier | None:
+    """The gesture-class classifier fitted on labelled training data, or None without labels."""
+    if train_split is None or not (train_split.labels >= 0).any():
+        return None
+    try:
+        return gesture_modes.fit_on_split(train_split)
+    except (ValueError, np.linalg.LinAlgError):
+        return None  # too few labelled windows to fit
 
 
 # -- the report -------------------------------------------------------------------------------
@@ -380,6 +410,25 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
             f"| {label} | {_fmt(m['still_voiced'], 1, 100.0)} | {_fmt(m['speed_hist_tv'], 3)} | "
             f"{_fmt(m['speed_w1_cm_s'], 1)} | {m['diversity_cm']:.2f} |"
         )
+    if "gesture_classes" in gt:
+        names = list(gt["gesture_classes"])
+        lines += [
+            "",
+            "## Gesture classes (share of 1.5 s windows, classifier fitted on the train split)",
+            "",
+            "| | " + " | ".join(names) + " | TV to ground truth |",
+            "|---|" + "---|" * (len(names) + 1),
+            "| ground truth | "
+            + " | ".join(f"{100 * gt['gesture_classes'][c]:.1f}%" for c in names)
+            + " | 0 |",
+        ]
+        for label, m in models.items():
+            if "gesture_classes" in m:
+                lines.append(
+                    f"| {label} | "
+                    + " | ".join(f"{100 * m['gesture_classes'][c]:.1f}%" for c in names)
+                    + f" | {_fmt(m['gesture_class_tv'], 3)} |"
+                )
     lines += [
         "",
         f"Still: effector speed below {motion_stats.STILL_SPEED_CM_S} cm/s. Diversity: hand-tip "

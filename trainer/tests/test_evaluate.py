@@ -95,6 +95,9 @@ def test_eval_reports_wgan_and_baseline_side_by_side(runs, capsys):
         # The self-fit includes each frame's own kernel, leave-one-out does not.
         assert gt["kde_self"][space]["mean"] > gt["kde_leave_one_out"][space]["mean"]
     assert set(gt["kde_train_split"]) == set(evaluate.SPACES)
+    # The synthetic corpus is labelled, so gesture classes are compared too.
+    assert sum(gt["gesture_classes"].values()) == pytest.approx(1.0)
+    assert 0.0 <= results["models"]["WGAN"]["gesture_class_tv"]["mean"] <= 1.0
     w, b = results["models"]["WGAN"], results["models"]["L1"]
     assert len(w["kde"]["rotations"]["values"]) == 2
     assert all(np.isfinite(w["kde"][s]["mean"]) for s in evaluate.SPACES)
