@@ -144,6 +144,25 @@ def set_rng_state(state: dict[str, Any], noise: torch.Generator) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
+def describe_corpus(dataset: Path) -> str:
+    """What the dataset was prepared from, for the manifest's provenance, naming no absolute
+    path: the synthetic corpus' generator settings when `prepare` read one, else folder names."""
+    try:
+        source = Path(json.loads((dataset / "summary.json").read_text())["input"])
+    except (OSError, ValueError, KeyError):
+        return f"dataset {dataset.name}"
+    try:
+        corpus = json.loads((source / "corpus.json").read_text())
+        config, summary = corpus["config"], corpus["summary"]
+        return (
+            f"synthetic corpus ({corpus['generator']} v{corpus['generator_version']}, seed "
+            f"{config['seed']}, {summary['minutes']} min, {summary['files']} files, "
+            f"{config['takes']} takes per utterance)"
+        )
+    except (OSError, ValueError, KeyError):
+        return f"corpus {source.name}"
+
+
 class _TensorBoard:
     """SummaryWriter when tensorboard is installed, otherwise nothing."""
 
@@ -237,7 +256,7 @@ class Trainer:
         self.step = 0
         self.elapsed_s = 0.0
         self.best: dict[str, Any] = {"metric": "dev_kde_rotations", "value": None, "step": None}
-        self.corpus = str(dataset)
+        self.corpus = describe_corpus(dataset)
 
     # -- one step -------------------------------------------------------------------------
 

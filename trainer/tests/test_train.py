@@ -135,6 +135,8 @@ def test_trained_checkpoint_exports_to_the_weights_contract(wgan_run, dataset, t
     state = load_checkpoint(run / "best.pt")
     assert manifest["provenance"]["kind"] == "trained"
     assert manifest["provenance"]["steps"] == state["step"]
+    assert manifest["provenance"]["corpus"].startswith("synthetic corpus (")
+    assert "seed 3" in manifest["provenance"]["corpus"]
     stats = load_stats(dataset)
     np.testing.assert_allclose(manifest["audio"]["mean"], stats.audio_mean, rtol=1e-6)
     np.testing.assert_allclose(manifest["motion"]["std"], stats.motion_std, rtol=1e-6)
