@@ -129,8 +129,16 @@ impl Body {
         let head = self.at("Head");
         let pelvis = ellipsoid(
             p,
-            hips + Vec3::new(0.0, -2.8, 0.4),
-            Vec3::new(8.6, 6.6, 5.5),
+            hips + Vec3::new(0.0, -2.2, 0.4),
+            Vec3::new(8.4, 6.0, 5.4),
+        );
+        // Short thigh stubs, rounded off: a display torso rather than a sack.
+        let thighs = round_cone(
+            Vec3::new(p.x.abs(), p.y, p.z),
+            hips + Vec3::new(4.4, -4.5, 0.2),
+            hips + Vec3::new(4.9, -10.2, -0.1),
+            4.3,
+            3.9,
         );
         // Torso parts are round cones squashed front to back (z scaled) into ovals.
         let squash = |q: Vec3, k: f32| Vec3::new(q.x, q.y, q.z * k);
@@ -144,45 +152,46 @@ impl Body {
         let chest = ellipsoid(
             p,
             spine1 + Vec3::new(0.0, 4.6, 0.0),
-            Vec3::new(8.9, 8.4, 6.2),
+            Vec3::new(9.2, 8.4, 6.1),
         );
         let shoulders = round_cone(
             p,
-            Vec3::new(-6.6, neck.y - 2.4, 0.6),
-            Vec3::new(6.6, neck.y - 2.4, 0.6),
-            3.3,
-            3.3,
+            Vec3::new(-7.4, neck.y - 2.3, 0.6),
+            Vec3::new(7.4, neck.y - 2.3, 0.6),
+            3.2,
+            3.2,
         );
         let neck_part = round_cone(
             p,
             neck + Vec3::new(0.0, -2.0, 0.3),
             head + Vec3::new(0.0, 0.8, 0.2),
-            2.9,
-            2.55,
+            3.2,
+            2.6,
         );
         let skull = ellipsoid(
             p,
-            head + Vec3::new(0.0, 4.3, -0.6),
+            head + Vec3::new(0.0, 3.4, -0.6),
             Vec3::new(4.4, 5.6, 5.2),
         );
         let jaw = ellipsoid(
             p,
-            head + Vec3::new(0.0, 1.3, -2.2),
+            head + Vec3::new(0.0, 0.5, -2.2),
             Vec3::new(3.3, 2.6, 3.3),
         );
         let nose = ellipsoid(
             p,
-            head + Vec3::new(0.0, 3.3, -5.7),
+            head + Vec3::new(0.0, 2.5, -5.7),
             Vec3::new(0.75, 1.25, 1.0),
         );
         let ears = ellipsoid(
             Vec3::new(p.x.abs(), p.y, p.z),
-            head + Vec3::new(4.25, 3.7, 0.0),
+            head + Vec3::new(4.25, 2.8, 0.0),
             Vec3::new(0.7, 1.6, 1.1),
         );
         let head_part = smin(smin(smin(skull, jaw, 2.0), nose, 0.6), ears, 0.5);
 
-        let torso = smin(smin(smin(pelvis, waist, 2.5), chest, 3.0), shoulders, 2.5);
+        let hip_part = smin(pelvis, thighs, 2.0);
+        let torso = smin(smin(smin(hip_part, waist, 2.5), chest, 3.0), shoulders, 2.5);
         let left = if p.x < 0.0 { p } else { mirror(p) };
         let arms = self.arm(left);
         let upper = smin(smin(torso, neck_part, 2.0), head_part, 1.6);
@@ -215,8 +224,8 @@ impl Body {
             ),
             Bone::new(
                 "Head",
-                at("Head") + Vec3::new(0.0, 2.8, -0.5),
-                at("Head") + Vec3::new(0.0, 6.0, -0.5),
+                at("Head") + Vec3::new(0.0, 2.0, -0.5),
+                at("Head") + Vec3::new(0.0, 5.0, -0.5),
                 4.0,
             ),
         ];

@@ -36,11 +36,11 @@ pub struct MannequinMesh {
 pub fn build_mesh() -> MannequinMesh {
     let body = body::Body::default();
     let grid = surface_nets::Grid {
-        origin: Vec3::new(-59.0, 45.0, -10.0),
+        origin: Vec3::new(-59.0, 44.0, -10.0),
         cell: CELL_CM,
         dims: UVec3::new(
             (118.0 / CELL_CM) as u32 + 1,
-            (63.0 / CELL_CM) as u32 + 1,
+            (64.0 / CELL_CM) as u32 + 1,
             (20.0 / CELL_CM) as u32 + 1,
         ),
     };
