@@ -177,3 +177,17 @@ def test_time_limit_stops_resumably(dataset, tmp_path):
         ["train", "--run-dir", str(run), "--resume", "--quiet", "--set", "train.max_minutes=0"]
     )
     assert rc == 0 and load_checkpoint(run / "last.pt")["step"] == 40
+
+
+def test_two_feature_variant_trains_and_exports(dataset, tmp_path):
+    run = tmp_path / "f2"
+    cfg = tiny_config(dataset, 'data.features=["power_db", "f0_semitone"]', "train.steps=4")
+    train(cfg, run, progress=False)
+    out = tmp_path / "export"
+    rc = main(["train", "--run-dir", str(run), "--resume", "--quiet", "--export", str(out)])
+    assert rc == 0
+    manifest = json.loads((out / "default.json").read_text())
+    assert manifest["audio"]["feature_names"] == ["power_db", "f0_semitone"]
+    stats = load_stats(dataset)
+    np.testing.assert_allclose(manifest["audio"]["std"], stats.audio_std[:2], rtol=1e-6)
+    assert manifest["architecture"]["audio_dim"] == 2
