@@ -23,6 +23,8 @@ enum Command {
     Features(cli::features::FeaturesArgs),
     /// Generate gestures (motion as CSV, JSON or BVH) for a WAV file.
     Synth(cli::synth::SynthArgs),
+    /// Render the avatar in a pose or a BVH clip to PNG (headless).
+    Render(cli::render::RenderArgs),
     /// Measure the speed of parts of the pipeline against baselines.
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Features(args) => cli::features::run(&args),
         Command::Synth(args) => cli::synth::run(&args),
+        Command::Render(args) => cli::render::run(&args),
         Command::Bench(command) => cli::bench::run(&command),
     };
     match result {

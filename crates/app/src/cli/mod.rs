@@ -9,6 +9,7 @@ pub mod bench;
 pub mod bench_features;
 pub mod bench_generator;
 pub mod features;
+pub mod render;
 pub mod synth;
 
 /// Writes `bytes` to `out`, or to standard output when `out` is `-`.
