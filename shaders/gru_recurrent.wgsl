@@ -86,6 +86,19 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     let row_z = row_r + hidden;
     let row_n = row_z + hidden;
     let base = layer.w_hh / 4u;
+    // This invocation's three W_hh rows (3 KB), copied once into private memory and reused by
+    // all 34 steps. On lavapipe a storage-buffer load is a per-lane gather while private memory
+    // is laid out lane by lane, so the step loop reads contiguous vectors: about twice as fast
+    // as reading W_hh from the storage buffer every step. Real GPUs keep it in registers or
+    // spill it to fast local memory.
+    var rows: array<vec4<f32>, 192>;
+    if (owns_unit) {
+        for (var k = 0u; k < quads; k = k + 1u) {
+            rows[k] = weights[base + row_r * quads + k];
+            rows[64u + k] = weights[base + row_z * quads + k];
+            rows[128u + k] = weights[base + row_n * quads + k];
+        }
+    }
     var h = 0.0;
     for (var s = 0u; s < frames; s = s + 1u) {
         let t = select(s, frames - 1u - s, dir == 1u);
@@ -96,9 +109,9 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
             var acc_n = vec4<f32>(0.0);
             for (var k = 0u; k < quads; k = k + 1u) {
                 let hv = h_shared[k];
-                acc_r = acc_r + weights[base + row_r * quads + k] * hv;
-                acc_z = acc_z + weights[base + row_z * quads + k] * hv;
-                acc_n = acc_n + weights[base + row_n * quads + k] * hv;
+                acc_r = acc_r + rows[k] * hv;
+                acc_z = acc_z + rows[64u + k] * hv;
+                acc_n = acc_n + rows[128u + k] * hv;
             }
             let gh_r = acc_r.x + acc_r.y + acc_r.z + acc_r.w + w(layer.b_hh + row_r);
             let gh_z = acc_z.x + acc_z.y + acc_z.z + acc_z.w + w(layer.b_hh + row_z);
