@@ -124,3 +124,50 @@ fn broken_files_give_errors_not_panics() {
     let missing = avatar::load_file(std::path::Path::new("no/such/avatar.glb"));
     assert!(matches!(missing, Err(avatar::LoadError::Io { .. })));
 }
+
+#[test]
+fn an_unskinned_mesh_follows_its_node() {
+    // The mannequin's mesh again, as a plain (unskinned) node under the left hand.
+    let glb = edited_mannequin(|j| {
+        j.replace(
+            "{\"name\":\"LeftHand\",\"translation\":[-17.165703,0,0]}",
+            "{\"name\":\"LeftHand\",\"translation\":[-17.165703,0,0],\"children\":[15]}",
+        )
+        .replace(
+            "{\"name\":\"Mannequin\",\"mesh\":0,\"skin\":0}",
+            "{\"name\":\"Mannequin\",\"mesh\":0,\"skin\":0},{\"name\":\"Prop\",\"mesh\":0,\"scale\":[0.1,0.1,0.1]}",
+        )
+    });
+    let avatar = avatar::load_glb(&glb).expect("loads");
+    assert_eq!(avatar.primitives.len(), 2, "the prop is drawn too");
+    let prop_node = avatar.node_index("Prop").expect("prop node");
+    let prop = avatar
+        .primitives
+        .iter()
+        .find(|p| p.node == prop_node)
+        .expect("prop primitive");
+    let entry = prop.vertices[0].joints[0] as usize;
+    assert_eq!(avatar.palette[entry].node, prop_node);
+    // Raise the left arm: the prop moves with the hand, rigidly.
+    let retarget = avatar::Retarget::new(&avatar, None).expect("retarget");
+    let skin = |pose: &avatar::pose::JointRotations| {
+        let world = avatar.world_matrices(&retarget.pose(&avatar, pose));
+        let palette = avatar.palette_matrices(&world);
+        (
+            avatar::skin_cpu::skin(&prop.vertices, &palette),
+            world[avatar.node_index("LeftHand").expect("hand")],
+        )
+    };
+    let (rest, hand_rest) = skin(&avatar::pose::REST);
+    let (up, hand_up) = skin(&avatar::pose::NamedPose::ArmsUp.rotations());
+    for ((a, b), v) in rest.iter().zip(&up).zip(&prop.vertices).step_by(97) {
+        let expect_a =
+            (hand_rest * avatar.nodes[prop_node].rest.matrix()).transform_point3(v.position);
+        let expect_b =
+            (hand_up * avatar.nodes[prop_node].rest.matrix()).transform_point3(v.position);
+        assert!(a.position.distance(expect_a) < 1e-4);
+        assert!(b.position.distance(expect_b) < 1e-4);
+    }
+    let moved = rest[0].position.distance(up[0].position);
+    assert!(moved > 0.05, "prop moved only {moved} m");
+}
