@@ -91,7 +91,7 @@ fn run() -> Result<(), String> {
     let poses: Vec<_> = NamedPose::ALL.iter().map(|p| p.rotations()).collect();
     off.render(&device, &queue, &poses[0])
         .map_err(|e| e.to_string())?;
-    let frames = iterations.min(20).max(1);
+    let frames = iterations.clamp(1, 20);
     let start = Instant::now();
     for i in 0..frames {
         off.render(&device, &queue, &poses[i % poses.len()])
