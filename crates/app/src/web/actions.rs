@@ -1,0 +1,296 @@
+//! What a user (through the panel) or a script (through `window.gesticulate`) can ask for.
+//! Each returns a readable error instead of panicking; the caller shows it in the page.
+
+use gesture_model::bvh::write_motion;
+use gesture_model::synth::Pose;
+use gesture_model::MOTION_FPS;
+use prosody::ProsodyConfig;
+use wasm_bindgen::JsCast;
+
+use super::audio::{self, js_message, Player};
+use super::state::{MicState, Shared, Take};
+use super::worker::sleep_ms;
+
+/// Largest audio file analysed (decoded length), to keep memory bounded.
+const MAX_AUDIO_S: f64 = 15.0 * 60.0;
+
+/// The page's audio context, created on first use.
+pub fn audio_context(shared: &Shared) -> Result<web_sys::AudioContext, String> {
+    let mut s = shared.borrow_mut();
+    if let Some(ctx) = s.audio_ctx.as_ref() {
+        return Ok(ctx.clone());
+    }
+    let ctx =
+        web_sys::AudioContext::new().map_err(|e| format!("no Web Audio: {}", js_message(&e)))?;
+    s.audio_ctx = Some(ctx.clone());
+    Ok(ctx)
+}
+
+/// Decodes and analyses a file, then plays it while its motion is generated.
+pub async fn load_audio_bytes(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result<(), String> {
+    let result = load_audio_inner(shared, bytes, name).await;
+    let mut s = shared.borrow_mut();
+    match &result {
+        Ok(()) => s.error = None,
+        Err(e) => {
+            s.error = Some(e.clone());
+            s.progress = None;
+        }
+    }
+    result
+}
+
+async fn load_audio_inner(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result<(), String> {
+    let ctx = audio_context(shared)?;
+    shared.borrow_mut().progress = Some(format!("decoding {name}"));
+    let decoded = audio::decode(&ctx, &bytes, name).await?;
+    let duration_s = decoded.mono.len() as f64 / f64::from(decoded.sample_rate_hz.max(1));
+    if duration_s > MAX_AUDIO_S {
+        return Err(format!(
+            "{name}: {duration_s:.0} s is longer than the {MAX_AUDIO_S:.0} s this page analyses"
+        ));
+    }
+    shared.borrow_mut().progress = Some(format!("analysing {name} ({duration_s:.1} s)"));
+    sleep_ms(0).await; // show the progress text before the analysis runs
+    let frames = prosody::extract_model_frames(
+        &decoded.mono,
+        decoded.sample_rate_hz,
+        &ProsodyConfig::default(),
+    )
+    .map_err(|e| format!("{name}: {e}"))?;
+    let features: Vec<[f32; 3]> = frames.iter().map(|f| f.to_array()).collect();
+    // Generate the whole take first, then play audio and motion together from the start.
+    let player = Player::new(ctx, decoded.buffer);
+    let generation = {
+        let mut s = shared.borrow_mut();
+        s.take = Some(Take {
+            name: name.to_string(),
+            samples: decoded.mono,
+            sample_rate_hz: decoded.sample_rate_hz,
+            features,
+            motion: Vec::new(),
+            motion_seed: None,
+        });
+        s.player = Some(player);
+        s.loads += 1;
+        s.request_file_motion();
+        s.file_generation
+    };
+    wait_for_motion(shared, generation).await?;
+    let mut s = shared.borrow_mut();
+    if s.file_generation == generation {
+        if let Some(player) = s.player.as_mut() {
+            player.play_from(0.0)?;
+        }
+    }
+    Ok(())
+}
+
+/// Waits until the file take's motion for `generation` is complete (or superseded).
+async fn wait_for_motion(shared: &Shared, generation: u64) -> Result<(), String> {
+    loop {
+        {
+            let s = shared.borrow();
+            if s.file_generation != generation {
+                return Ok(());
+            }
+            if s.file_job.is_none() && s.progress.is_none() {
+                if let Some(e) = &s.error {
+                    return Err(e.clone());
+                }
+                return Ok(());
+            }
+        }
+        sleep_ms(20).await;
+    }
+}
+
+/// Fetches `url` and loads it as audio.
+pub async fn load_audio_url(shared: &Shared, url: &str) -> Result<(), String> {
+    shared.borrow_mut().progress = Some(format!("fetching {url}"));
+    match audio::fetch_bytes(url).await {
+        Ok(bytes) => {
+            let name = url.rsplit('/').next().unwrap_or(url).to_string();
+            load_audio_bytes(shared, bytes, &name).await
+        }
+        Err(e) => {
+            let mut s = shared.borrow_mut();
+            s.error = Some(e.clone());
+            s.progress = None;
+            Err(e)
+        }
+    }
+}
+
+/// Sets the seed (also in the URL) and regenerates the take's motion; playback goes on.
+pub async fn set_seed(shared: &Shared, seed: u64) -> Result<(), String> {
+    let generation = {
+        let mut s = shared.borrow_mut();
+        s.seed = seed;
+        s.request_file_motion();
+        s.file_generation
+    };
+    write_seed_to_url(seed);
+    wait_for_motion(shared, generation).await
+}
+
+/// Replaces `?seed=` in the address bar (no reload), so the gesture can be shared.
+pub fn write_seed_to_url(seed: u64) {
+    let Some(window) = web_sys::window() else {
+        return;
+    };
+    let Ok(href) = window.location().href() else {
+        return;
+    };
+    let Ok(url) = web_sys::Url::new(&href) else {
+        return;
+    };
+    url.search_params().set("seed", &seed.to_string());
+    if let Ok(history) = window.history() {
+        let _ = history.replace_state_with_url(&wasm_bindgen::JsValue::NULL, "", Some(&url.href()));
+    }
+}
+
+/// `?seed=N` from the page address, if present and a number.
+pub fn seed_from_url() -> Option<u64> {
+    let window = web_sys::window()?;
+    let search = window.location().search().ok()?;
+    let params = web_sys::UrlSearchParams::new_with_str(&search).ok()?;
+    params.get("seed")?.trim().parse().ok()
+}
+
+/// Starts the microphone (resolves once samples flow).
+pub async fn start_mic(shared: &Shared) -> Result<(), String> {
+    if shared.borrow().mic_handle.is_some() {
+        return Ok(());
+    }
+    let ctx = audio_context(shared)?;
+    let session = {
+        let mut s = shared.borrow_mut();
+        s.mic = MicState::Starting;
+        s.mic_session += 1;
+        if let Some(p) = s.player.as_mut() {
+            p.pause();
+        }
+        s.mic_session
+    };
+    match super::mic::start(shared, &ctx, session).await {
+        Ok(mic) => {
+            let mut s = shared.borrow_mut();
+            s.mic_handle = Some(mic);
+            s.error = None;
+            Ok(())
+        }
+        Err(e) => {
+            let mut s = shared.borrow_mut();
+            s.mic = MicState::Denied(e.clone());
+            s.error = Some(e.clone());
+            s.live = None;
+            Err(e)
+        }
+    }
+}
+
+/// Stops the microphone.
+pub fn stop_mic(shared: &Shared) {
+    let mut s = shared.borrow_mut();
+    s.mic_handle = None;
+    s.live = None;
+    s.mic = MicState::Off;
+    s.latency_s = None;
+}
+
+/// The current take's motion: the file's, else what the microphone has produced.
+pub fn current_motion(shared: &Shared) -> Option<(String, Vec<Pose>)> {
+    let s = shared.borrow();
+    if let Some(live) = s.live.as_ref().filter(|l| !l.motion.is_empty()) {
+        return Some(("live".to_string(), live.motion.iter().copied().collect()));
+    }
+    let take = s.take.as_ref().filter(|t| !t.motion.is_empty())?;
+    Some((take.name.clone(), take.motion.clone()))
+}
+
+/// Downloads the current take's motion as BVH; returns the BVH text.
+pub fn export_bvh(shared: &Shared) -> Result<String, String> {
+    let (name, motion) = current_motion(shared)
+        .ok_or("no motion to export yet: load audio or start the microphone")?;
+    let text = write_motion(&motion, MOTION_FPS as f32);
+    let stem = name.rsplit_once('.').map_or(name.as_str(), |(s, _)| s);
+    download(text.as_bytes(), &format!("{stem}.bvh"), "text/plain")?;
+    Ok(text)
+}
+
+/// Downloads the file take's audio as 16-bit WAV.
+pub fn export_wav(shared: &Shared) -> Result<(), String> {
+    let (bytes, name) = {
+        let s = shared.borrow();
+        let take = s.take.as_ref().ok_or("no audio file loaded")?;
+        let stem = take
+            .name
+            .rsplit_once('.')
+            .map_or(take.name.as_str(), |(s, _)| s);
+        (
+            audio::wav_bytes(&take.samples, take.sample_rate_hz),
+            format!("{stem}.wav"),
+        )
+    };
+    download(&bytes, &name, "audio/wav")
+}
+
+/// Offers `bytes` as a download named `file_name`.
+fn download(bytes: &[u8], file_name: &str, mime: &str) -> Result<(), String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type(mime);
+    let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options)
+        .map_err(|e| js_message(&e))?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(|e| js_message(&e))?;
+    let anchor: web_sys::HtmlAnchorElement = document
+        .create_element("a")
+        .map_err(|e| js_message(&e))?
+        .dyn_into()
+        .map_err(|_| "cannot create a link")?;
+    anchor.set_href(&url);
+    anchor.set_download(file_name);
+    anchor.click();
+    let _ = web_sys::Url::revoke_object_url(&url);
+    Ok(())
+}
+
+/// Opens the browser's file picker; the chosen file goes to `on_file` (bytes, name).
+pub fn pick_file(
+    accept: &str,
+    on_file: impl FnOnce(Vec<u8>, String) + 'static,
+) -> Result<(), String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let input: web_sys::HtmlInputElement = document
+        .create_element("input")
+        .map_err(|e| js_message(&e))?
+        .dyn_into()
+        .map_err(|_| "cannot create a file input")?;
+    input.set_type("file");
+    input.set_accept(accept);
+    let picked = input.clone();
+    let mut on_file = Some(on_file);
+    let on_change = wasm_bindgen::closure::Closure::<dyn FnMut()>::new(move || {
+        let Some(file) = picked.files().and_then(|f| f.get(0)) else {
+            return;
+        };
+        let Some(on_file) = on_file.take() else {
+            return;
+        };
+        let name = file.name();
+        wasm_bindgen_futures::spawn_local(async move {
+            if let Ok(buffer) = wasm_bindgen_futures::JsFuture::from(file.array_buffer()).await {
+                on_file(js_sys::Uint8Array::new(&buffer).to_vec(), name);
+            }
+        });
+    });
+    input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
+    on_change.forget(); // one small closure per picker opened
+    input.click();
+    Ok(())
+}

@@ -1,0 +1,664 @@
+//! The egui app: a control panel on the right, the avatar in the rest of the canvas.
+//!
+//! Each frame picks the pose (file take at the audio clock, the live motion queue, or idle
+//! motion), draws the avatar into its texture and lays out the panel. Long work (decoding,
+//! generation) runs in spawned tasks and the worker; a frame never waits for it.
+
+use std::f32::consts::TAU;
+
+use avatar::pose::{self, JointRotations};
+use egui::{Color32, Pos2, Rect, Stroke};
+use gesture_model::rotation::quat_to_rotvec;
+use gesture_model::skeleton::POSE_DIM;
+use gesture_model::synth::Pose;
+use gesture_model::{CpuGenerator, MOTION_FPS};
+use wasm_bindgen_futures::spawn_local;
+
+use super::actions;
+use super::gpu_generator::WebGpuGenerator;
+use super::scene::Scene;
+use super::state::{GeneratorKind, Shared};
+use super::worker::{self, now_ms, Generators};
+
+/// Generator batches the GPU buffers are sized for.
+const GPU_MAX_BATCH: usize = 4;
+/// Live motion kept (for display and the BVH export): 60 s.
+const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
+/// Frames of frame-time history for the fps readout.
+const FRAME_HISTORY: usize = 120;
+/// Below this mean power (dB) with hardly any voicing, live input counts as silence.
+const SILENCE_POWER_DB: f32 = -50.0;
+
+pub struct App {
+    shared: Shared,
+    scene: Option<Scene>,
+    last_frame_ms: f64,
+    start_ms: f64,
+    /// 0 = idle motion, 1 = the model's live motion (eased, so silence fades in and out).
+    live_weight: f32,
+    seed_edit: u64,
+}
+
+/// 36 rotation-vector numbers of joint rotations (the model's pose format).
+pub fn pose_vector(rotations: &JointRotations) -> Pose {
+    let mut out = [0.0; POSE_DIM];
+    for (j, q) in rotations.iter().enumerate() {
+        out[3 * j..3 * j + 3].copy_from_slice(&quat_to_rotvec(*q).to_array());
+    }
+    out
+}
+
+/// Gentle idle motion (breathing sway of the spine, neck and head) at `t_s` seconds.
+fn idle_pose(t_s: f32) -> JointRotations {
+    let mut p = [0.0f32; POSE_DIM];
+    let wave = |period_s: f32, phase: f32| (TAU * t_s / period_s + phase).sin();
+    p[0] = 0.015 * wave(4.7, 0.0); // Spine, bend
+    p[4] = 0.02 * wave(6.1, 1.0); // Spine1, twist
+    p[6] = 0.02 * wave(5.3, 2.0); // Neck
+    p[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
+    p[10] = 0.025 * wave(9.7, 1.5); // Head, turn
+    pose::rotations_of(&p)
+}
+
+/// A query parameter of the page address.
+fn url_param(name: &str) -> Option<String> {
+    let search = web_sys::window()?.location().search().ok()?;
+    web_sys::UrlSearchParams::new_with_str(&search)
+        .ok()?
+        .get(name)
+}
+
+fn blend(a: &JointRotations, b: &JointRotations, w: f32) -> JointRotations {
+    std::array::from_fn(|j| a[j].slerp(b[j], w.clamp(0.0, 1.0)).normalize())
+}
+
+impl App {
+    pub fn new(cc: &eframe::CreationContext<'_>, shared: Shared) -> Result<Self, String> {
+        let rs = cc
+            .wgpu_render_state
+            .as_ref()
+            .ok_or("no wgpu render state (the page needs WebGPU or WebGL2)")?;
+        let info = rs.adapter.get_info();
+        let webgpu = info.backend == wgpu::Backend::BrowserWebGpu;
+        let adapter = [
+            info.name.as_str(),
+            info.driver.as_str(),
+            info.driver_info.as_str(),
+        ]
+        .iter()
+        .filter(|s| !s.is_empty())
+        .copied()
+        .collect::<Vec<_>>()
+        .join(" / ");
+        let weights = shared.borrow().model.weights.clone();
+        let gpu = if webgpu {
+            match WebGpuGenerator::new(&rs.device, &rs.queue, &weights, GPU_MAX_BATCH) {
+                Ok(g) => Some(g),
+                Err(e) => {
+                    shared.borrow_mut().notice = Some(format!(
+                        "GPU generator unavailable ({e}); using the CPU one"
+                    ));
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        let generators = Generators {
+            gpu,
+            cpu: CpuGenerator::new(weights),
+        };
+        let mut scene = None;
+        {
+            let mut s = shared.borrow_mut();
+            s.backend = if webgpu {
+                "webgpu".to_string()
+            } else {
+                format!("{:?}", info.backend).to_lowercase()
+            };
+            if s.adapter.is_empty() || !webgpu {
+                s.adapter = adapter;
+            }
+            if s.adapter.is_empty() {
+                s.adapter = "(the browser does not name it)".to_string();
+            }
+            let software = info.device_type == wgpu::DeviceType::Cpu
+                || s.adapter.to_lowercase().contains("swiftshader");
+            s.render_scale = url_param("render_scale")
+                .and_then(|v| v.parse::<f32>().ok())
+                .filter(|v| v.is_finite())
+                .map_or(if software { 0.5 } else { 1.0 }, |v| v.clamp(0.25, 2.0));
+            s.generator_kind = generators.kind();
+            s.gpu_skinning = webgpu && url_param("skinning").as_deref() != Some("cpu");
+            match Scene::load(
+                &rs.device,
+                &rs.queue,
+                &s.default_avatar,
+                "default mannequin",
+                s.gpu_skinning,
+            ) {
+                Ok(sc) => scene = Some(sc),
+                Err(e) => s.error = Some(e),
+            }
+            if !webgpu {
+                s.notice = Some(format!(
+                    "No WebGPU in this browser: drawing with {:?} (CPU skinning) and running \
+                     the gestures on the CPU generator.",
+                    info.backend
+                ));
+            }
+        }
+        let worker_shared = shared.clone();
+        spawn_local(async move {
+            let generators = self_check(&worker_shared, generators).await;
+            worker::run(worker_shared, generators).await;
+        });
+        let seed_edit = shared.borrow().seed;
+        actions::write_seed_to_url(seed_edit);
+        Ok(Self {
+            shared,
+            scene,
+            last_frame_ms: now_ms(),
+            start_ms: now_ms(),
+            live_weight: 0.0,
+            seed_edit,
+        })
+    }
+
+    /// The pose to show now; advances the live motion queue.
+    fn current_pose(&mut self, dt_s: f64) -> JointRotations {
+        let idle = idle_pose(((now_ms() - self.start_ms) / 1000.0) as f32);
+        let mut s = self.shared.borrow_mut();
+        let ctx_time = s.audio_ctx.as_ref().map(|c| c.current_time());
+        if let Some(live) = s.live.as_mut() {
+            let available = live.motion_start + live.motion.len();
+            if available == 0 {
+                return idle;
+            }
+            let last = (available - 1) as f64;
+            live.play_frame = (live.play_frame + dt_s * f64::from(MOTION_FPS)).min(last);
+            // Fell far behind (a stalled tab): jump to a chunk before the newest frame.
+            if last - live.play_frame > 60.0 {
+                live.play_frame = last - 30.0;
+            }
+            live.play_frame = live.play_frame.max(live.motion_start as f64);
+            let i = live.play_frame - live.motion_start as f64;
+            let frames = live.motion.make_contiguous();
+            let model = pose::sample(frames, 1.0, i as f32);
+            let recent: Vec<[f32; 3]> = live.features.iter().rev().take(10).copied().collect();
+            let n = recent.len().max(1) as f32;
+            let voiced = recent.iter().map(|f| f[2]).sum::<f32>() / n;
+            let power = recent.iter().map(|f| f[0]).sum::<f32>() / n;
+            let speaking = voiced > 0.05 || power > SILENCE_POWER_DB;
+            let target = if speaking { 1.0 } else { 0.0 };
+            let rate = (dt_s as f32 * 2.0).min(1.0);
+            self.live_weight += (target - self.live_weight) * rate;
+            while live.motion.len() > LIVE_KEEP_FRAMES {
+                live.motion.pop_front();
+                live.motion_start += 1;
+            }
+            let latency = ctx_time.map(|t| (t - live.started_ctx_s) - live.play_frame / 20.0);
+            s.latency_s = latency;
+            return blend(&idle, &model, self.live_weight);
+        }
+        let t = s.player.as_mut().map(|p| p.position_s());
+        if let (Some(t), Some(take)) = (t, s.take.as_ref()) {
+            if !take.motion.is_empty() {
+                return pose::sample(&take.motion, MOTION_FPS as f32, t as f32);
+            }
+        }
+        idle
+    }
+
+    fn handle_avatar_request(&mut self, rs: &egui_wgpu::RenderState) {
+        let request = self.shared.borrow_mut().avatar_request.take();
+        let Some((bytes, name)) = request else {
+            return;
+        };
+        let compute = self.shared.borrow().gpu_skinning;
+        let outcome = Scene::load(&rs.device, &rs.queue, &bytes, &name, compute).map(|scene| {
+            if let Some(mut old) = self.scene.replace(scene) {
+                old.release(rs);
+            }
+        });
+        let mut s = self.shared.borrow_mut();
+        match &outcome {
+            Ok(()) => {
+                s.avatar_name = name;
+                s.error = None;
+            }
+            Err(e) => s.error = Some(e.clone()),
+        }
+        s.avatar_outcome = Some(outcome);
+    }
+
+    fn handle_dropped_files(&self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        for file in dropped {
+            let shared = self.shared.clone();
+            spawn_local(async move {
+                let name = file
+                    .path()
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "dropped file".to_string());
+                match file.bytes_async().await {
+                    Ok(bytes) if name.to_lowercase().ends_with(".glb") => {
+                        let mut s = shared.borrow_mut();
+                        s.avatar_outcome = None;
+                        s.avatar_request = Some((bytes, name));
+                    }
+                    Ok(bytes) => {
+                        let _ = actions::load_audio_bytes(&shared, bytes, &name).await;
+                    }
+                    Err(e) => shared.borrow_mut().error = Some(format!("{name}: {e}")),
+                }
+            });
+        }
+    }
+
+    fn panel(&mut self, ui: &mut egui::Ui) {
+        let shared = self.shared.clone();
+        ui.heading("Gesticulate");
+        ui.label("Speak or play a file: the avatar gestures along with your voice.");
+        {
+            let s = shared.borrow();
+            if let Some(n) = &s.notice {
+                ui.colored_label(Color32::from_rgb(230, 180, 60), n);
+            }
+        }
+        let error = shared.borrow().error.clone();
+        if let Some(e) = error {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(Color32::from_rgb(240, 90, 80), e.to_string());
+                if ui.small_button("dismiss").clicked() {
+                    shared.borrow_mut().error = None;
+                }
+            });
+        }
+        if let Some(p) = shared.borrow().progress.clone() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(p);
+            });
+        }
+        ui.separator();
+
+        // Microphone.
+        let (mic_on, level) = {
+            let s = shared.borrow();
+            (
+                s.mic_handle.is_some(),
+                s.live.as_ref().map_or(0.0, |l| l.level),
+            )
+        };
+        ui.horizontal(|ui| {
+            let label = if mic_on {
+                "Stop microphone"
+            } else {
+                "Start microphone"
+            };
+            if ui.button(label).clicked() {
+                if mic_on {
+                    actions::stop_mic(&shared);
+                } else {
+                    let sh = shared.clone();
+                    spawn_local(async move {
+                        let _ = actions::start_mic(&sh).await;
+                    });
+                }
+            }
+            let db = 20.0 * level.max(1e-5).log10();
+            ui.add(
+                egui::ProgressBar::new(((db + 60.0) / 60.0).clamp(0.0, 1.0))
+                    .desired_width(90.0)
+                    .text(format!("{db:.0} dB")),
+            );
+        });
+
+        // File.
+        ui.horizontal(|ui| {
+            if ui.button("Open audio file…").clicked() {
+                let sh = shared.clone();
+                let picked =
+                    actions::pick_file("audio/*,.wav,.mp3,.ogg,.flac", move |bytes, name| {
+                        spawn_local(async move {
+                            let _ = actions::load_audio_bytes(&sh, bytes, &name).await;
+                        });
+                    });
+                if let Err(e) = picked {
+                    shared.borrow_mut().error = Some(e);
+                }
+            }
+            ui.label("or drop one here");
+        });
+        {
+            let mut s = shared.borrow_mut();
+            let name = s.take.as_ref().map(|t| t.name.clone());
+            if let (Some(player), Some(name)) = (s.player.as_mut(), name) {
+                let mut t = player.position_s();
+                let playing = player.is_playing();
+                let mut failure = None;
+                ui.horizontal(|ui| {
+                    if ui.button(if playing { "Pause" } else { "Play" }).clicked() {
+                        if playing {
+                            player.pause();
+                        } else if let Err(e) = player.play_from(t) {
+                            failure = Some(e);
+                        }
+                    }
+                    let slider = egui::Slider::new(&mut t, 0.0..=player.duration_s)
+                        .suffix(" s")
+                        .fixed_decimals(1);
+                    if ui.add(slider).changed() {
+                        if let Err(e) = player.seek(t) {
+                            failure = Some(e);
+                        }
+                    }
+                });
+                ui.small(name);
+                if let Some(e) = failure {
+                    s.error = Some(e);
+                }
+            }
+        }
+        ui.separator();
+
+        // Seed.
+        ui.horizontal(|ui| {
+            ui.label("Seed");
+            let response = ui.add(egui::DragValue::new(&mut self.seed_edit).range(0..=999_999));
+            let mut chosen = None;
+            if response.changed() {
+                chosen = Some(self.seed_edit);
+            }
+            if ui.button("Resample").clicked() {
+                let seed = (js_sys::Math::random() * 1_000_000.0) as u64;
+                self.seed_edit = seed;
+                chosen = Some(seed);
+            }
+            if let Some(seed) = chosen {
+                let sh = shared.clone();
+                spawn_local(async move {
+                    let _ = actions::set_seed(&sh, seed).await;
+                });
+            }
+        });
+
+        // Avatar and export.
+        ui.horizontal(|ui| {
+            if ui.button("Load avatar (.glb)…").clicked() {
+                let sh = shared.clone();
+                let picked = actions::pick_file(".glb,model/gltf-binary", move |bytes, name| {
+                    let mut s = sh.borrow_mut();
+                    s.avatar_outcome = None;
+                    s.avatar_request = Some((bytes, name));
+                });
+                if let Err(e) = picked {
+                    shared.borrow_mut().error = Some(e);
+                }
+            }
+            if ui.button("Default avatar").clicked() {
+                let mut s = shared.borrow_mut();
+                let bytes = s.default_avatar.clone();
+                s.avatar_request = Some((bytes, "default mannequin".to_string()));
+            }
+        });
+        ui.horizontal(|ui| {
+            if ui.button("Download BVH").clicked() {
+                if let Err(e) = actions::export_bvh(&shared) {
+                    shared.borrow_mut().error = Some(e);
+                }
+            }
+            if ui.button("Download WAV").clicked() {
+                if let Err(e) = actions::export_wav(&shared) {
+                    shared.borrow_mut().error = Some(e);
+                }
+            }
+        });
+        ui.separator();
+        self.plot(ui);
+        ui.separator();
+        self.readouts(ui);
+    }
+
+    /// F0 (semitones) and power (dB) over the last seconds, chunk boundaries marked.
+    fn plot(&self, ui: &mut egui::Ui) {
+        let s = self.shared.borrow();
+        let hop = s.model.manifest.chunk.hop_frames;
+        let window = super::worker::LIVE_PLOT_FRAMES;
+        let (frames, first, chunks): (Vec<[f32; 3]>, usize, Vec<usize>) =
+            if let Some(live) = s.live.as_ref() {
+                (
+                    live.features.iter().copied().collect(),
+                    live.features_start,
+                    live.chunk_starts.iter().copied().collect(),
+                )
+            } else if let Some(take) = s.take.as_ref() {
+                let chunks = (0..take.features.len()).step_by(hop.max(1)).collect();
+                (take.features.clone(), 0, chunks)
+            } else {
+                (Vec::new(), 0, Vec::new())
+            };
+        drop(s);
+        ui.label("F0 (semitones, blue) and power (dB, orange)");
+        let (rect, _) = ui.allocate_exact_size(
+            egui::vec2(ui.available_width(), 110.0),
+            egui::Sense::hover(),
+        );
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 3.0, Color32::from_gray(24));
+        // Show the latest `window` frames (live) or the frames around the playback (file).
+        let live = self.shared.borrow().live.is_some();
+        let end = match (live, self.file_position_frame()) {
+            (true, _) => first + frames.len(),
+            (false, Some(p)) => (p + window / 4)
+                .min(frames.len())
+                .max(window.min(frames.len())),
+            (false, None) => frames.len().min(window),
+        };
+        let start = end.saturating_sub(window).max(first);
+        let x_of = |frame: usize| {
+            rect.left() + rect.width() * (frame.saturating_sub(start)) as f32 / window as f32
+        };
+        for &c in &chunks {
+            if c >= start && c < end {
+                let x = x_of(c);
+                painter.line_segment(
+                    [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+                    Stroke::new(1.0, Color32::from_gray(70)),
+                );
+            }
+        }
+        let y = |v: f32, lo: f32, hi: f32| {
+            rect.bottom() - rect.height() * ((v - lo) / (hi - lo)).clamp(0.0, 1.0)
+        };
+        let slice = |a: usize, b: usize| -> &[[f32; 3]] {
+            let (a, b) = (a.saturating_sub(first), b.saturating_sub(first));
+            frames.get(a.min(b)..b.min(frames.len())).unwrap_or(&[])
+        };
+        let visible = slice(start, end);
+        let power: Vec<Pos2> = visible
+            .iter()
+            .enumerate()
+            .map(|(i, f)| Pos2::new(x_of(start + i), y(f[0], -70.0, 0.0)))
+            .collect();
+        painter.line(power, Stroke::new(1.2, Color32::from_rgb(240, 160, 60)));
+        for (i, f) in visible.iter().enumerate() {
+            if f[2] > 0.0 {
+                let p = Pos2::new(x_of(start + i), y(f[1], 35.0, 80.0));
+                painter.circle_filled(p, 1.5, Color32::from_rgb(90, 160, 255));
+            }
+        }
+        if let Some(p) = self.file_position_frame() {
+            if p >= start && p < end {
+                let x = x_of(p);
+                painter.line_segment(
+                    [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+                    Stroke::new(1.5, Color32::WHITE),
+                );
+            }
+        }
+    }
+
+    /// The file playback position as a motion frame, when a file plays and no mic runs.
+    fn file_position_frame(&self) -> Option<usize> {
+        let mut s = self.shared.borrow_mut();
+        if s.live.is_some() {
+            return None;
+        }
+        let t = s.player.as_mut()?.position_s();
+        Some((t * f64::from(MOTION_FPS)) as usize)
+    }
+
+    fn readouts(&self, ui: &mut egui::Ui) {
+        let s = self.shared.borrow();
+        egui::Grid::new("readouts").num_columns(2).show(ui, |ui| {
+            let mut row = |k: &str, v: String| {
+                ui.label(k);
+                ui.monospace(v);
+                ui.end_row();
+            };
+            row("backend", s.backend.clone());
+            row("adapter", s.adapter.clone());
+            row(
+                "generator",
+                match s.generator_kind {
+                    GeneratorKind::Gpu => "WGSL on WebGPU".to_string(),
+                    GeneratorKind::Cpu => "CPU reference (wasm)".to_string(),
+                },
+            );
+            row("fps", format!("{:.0}", s.fps()));
+            row(
+                "generator",
+                format!("{:.1} ms / chunk", s.last_generator_ms),
+            );
+            row("chunks", s.chunks_generated.to_string());
+            row(
+                "voice → motion",
+                s.latency_s
+                    .map_or("–".to_string(), |l| format!("{:.2} s", l.max(0.0))),
+            );
+            row("avatar", s.avatar_name.clone());
+        });
+    }
+}
+
+/// Runs one chunk on the GPU and the CPU and keeps the GPU only if they agree.
+async fn self_check(shared: &Shared, mut generators: Generators) -> Generators {
+    let Some(gpu) = generators.gpu.as_mut() else {
+        return generators;
+    };
+    let manifest = shared.borrow().model.manifest.clone();
+    let features: Vec<[f32; 3]> = (0..manifest.architecture.chunk_frames)
+        .map(|i| [-25.0 + (i as f32 * 0.7).sin() * 8.0, 55.0, 0.6])
+        .collect();
+    let Ok(synthesis) = crate::synthesis::ChunkedSynthesis::for_file(&manifest, &features, &[3])
+    else {
+        return generators;
+    };
+    let Some(inputs) = synthesis.next_inputs() else {
+        return generators;
+    };
+    let gpu_out = gpu.run(&inputs).await;
+    let cpu_out = gesture_model::ChunkGenerator::generate(&mut generators.cpu, &inputs);
+    let verdict = match (gpu_out, cpu_out) {
+        (Ok(g), Ok(c)) => {
+            let diff = g
+                .iter()
+                .flatten()
+                .zip(c.iter().flatten())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            Ok(diff)
+        }
+        (Err(e), _) => Err(e),
+        (_, Err(e)) => Err(e.to_string()),
+    };
+    let mut s = shared.borrow_mut();
+    match verdict {
+        Ok(diff) if diff < 1e-3 => s.gpu_check_max_diff = Some(diff),
+        Ok(diff) => {
+            s.gpu_check_max_diff = Some(diff);
+            s.notice = Some(format!(
+                "the GPU generator disagrees with the CPU reference (max diff {diff:.2e}); using the CPU"
+            ));
+            generators.gpu = None;
+        }
+        Err(e) => {
+            s.notice = Some(format!("the GPU generator failed ({e}); using the CPU"));
+            generators.gpu = None;
+        }
+    }
+    s.generator_kind = generators.kind();
+    generators
+}
+
+impl eframe::App for App {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let now = now_ms();
+        let dt_ms = (now - self.last_frame_ms).max(0.0);
+        self.last_frame_ms = now;
+        {
+            let mut s = self.shared.borrow_mut();
+            s.frame_ms.push_back(dt_ms);
+            while s.frame_ms.len() > FRAME_HISTORY {
+                s.frame_ms.pop_front();
+            }
+        }
+        let ctx = ui.ctx().clone();
+        self.handle_dropped_files(&ctx);
+        let Some(rs) = frame.wgpu_render_state().cloned() else {
+            return;
+        };
+        self.handle_avatar_request(&rs);
+        let rotations = self.current_pose(dt_ms / 1000.0);
+        self.shared.borrow_mut().pose = pose_vector(&rotations);
+
+        egui::Panel::right("controls")
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            let rect = ui.available_rect_before_wrap();
+            let ppp = ctx.pixels_per_point();
+            let (w, h) = (
+                (rect.width() * ppp).round() as u32,
+                (rect.height() * ppp).round() as u32,
+            );
+            let scale = self.shared.borrow().render_scale;
+            let (w, h) = (
+                (w as f32 * scale).round() as u32,
+                (h as f32 * scale).round() as u32,
+            );
+            if let Some(scene) = self.scene.as_mut() {
+                match scene.render(&rs, &rotations, w, h) {
+                    Ok(id) => {
+                        let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+                        ui.painter().image(id, rect, uv, Color32::WHITE);
+                    }
+                    Err(e) => self.shared.borrow_mut().error = Some(e),
+                }
+            } else {
+                let pose = self.shared.borrow().pose;
+                ui.label("Current pose (rotation vectors, radians):");
+                for (j, name) in gesture_model::skeleton::MODEL_JOINTS.iter().enumerate() {
+                    ui.monospace(format!(
+                        "{name:>14} {:+.3} {:+.3} {:+.3}",
+                        pose[3 * j],
+                        pose[3 * j + 1],
+                        pose[3 * j + 2]
+                    ));
+                }
+            }
+        });
+        let mut s = self.shared.borrow_mut();
+        s.frames_rendered += 1;
+        if s.first_frame_ms.is_none() && s.frames_rendered >= 2 {
+            s.first_frame_ms = Some(now_ms());
+        }
+        drop(s);
+        ctx.request_repaint();
+    }
+}

@@ -1,0 +1,236 @@
+//! The browser app: eframe (egui on wgpu) in one canvas, the avatar crate's renderer, the
+//! prosody extractor and the generator, all in wasm.
+//!
+//! - [`app`]: the egui panel and the avatar view, one frame at a time;
+//! - [`scene`]: the avatar drawn into a texture egui shows;
+//! - [`worker`]: the generation loop (file takes, live chunks) that owns the generators;
+//! - [`gpu_generator`]: the WGSL generator with an awaitable read-back (see its docs);
+//! - [`audio`], [`mic`]: Web Audio decoding, playback, the microphone's AudioWorklet;
+//! - [`actions`]: what the panel and the automation API can ask for;
+//! - this file: start-up and the automation API behind `window.gesticulate`.
+
+mod actions;
+mod app;
+mod audio;
+mod gpu_generator;
+mod mic;
+mod scene;
+mod scene_cpu;
+mod state;
+mod worker;
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use gesture_model::Model;
+use wasm_bindgen::prelude::*;
+
+use state::{Shared, State};
+
+thread_local! {
+    /// The running page's state, for the automation API.
+    static SHARED: RefCell<Option<Shared>> = const { RefCell::new(None) };
+    /// Keeps eframe's runner alive.
+    static RUNNER: RefCell<Option<eframe::WebRunner>> = const { RefCell::new(None) };
+}
+
+fn shared() -> Result<Shared, JsValue> {
+    SHARED
+        .with(|s| s.borrow().clone())
+        .ok_or_else(|| JsValue::from_str("gesticulate has not started"))
+}
+
+fn js_err(message: String) -> JsValue {
+    js_sys::Error::new(&message).into()
+}
+
+/// Starts the app in `canvas`, with the model and avatar at the given URLs (relative to the
+/// page); `adapter_info` is the WebGPU adapter's description as JS sees it (may be empty).
+/// Rejects with a readable message when something essential is missing.
+#[wasm_bindgen]
+pub async fn start(
+    canvas: web_sys::HtmlCanvasElement,
+    manifest_url: String,
+    weights_url: String,
+    avatar_url: String,
+    adapter_info: String,
+) -> Result<(), JsValue> {
+    let manifest = audio::fetch_bytes(&manifest_url).await.map_err(js_err)?;
+    let weights = audio::fetch_bytes(&weights_url).await.map_err(js_err)?;
+    let model = Model::from_bytes(&manifest, &weights)
+        .map_err(|e| js_err(format!("the gesture model does not load: {e}")))?;
+    let avatar = audio::fetch_bytes(&avatar_url).await.map_err(js_err)?;
+    let seed = actions::seed_from_url().unwrap_or(1);
+    let mut state = State::new(model, avatar, seed);
+    state.adapter = adapter_info;
+    let shared: Shared = Rc::new(RefCell::new(state));
+    SHARED.with(|s| *s.borrow_mut() = Some(shared.clone()));
+
+    let runner = eframe::WebRunner::new();
+    let app_shared = shared.clone();
+    runner
+        .start(
+            canvas,
+            eframe::WebOptions::default(),
+            Box::new(move |cc| {
+                app::App::new(cc, app_shared)
+                    .map(|a| Box::new(a) as Box<dyn eframe::App>)
+                    .map_err(|e| e.into())
+            }),
+        )
+        .await?;
+    RUNNER.with(|r| *r.borrow_mut() = Some(runner));
+    Ok(())
+}
+
+/// `window.gesticulate.status()`: the page's state as a JSON string (the glue parses it).
+#[wasm_bindgen]
+pub fn status() -> Result<String, JsValue> {
+    let shared = shared()?;
+    let s = shared.borrow();
+    let (mic_level, live_frames) = s
+        .live
+        .as_ref()
+        .map_or((0.0, 0), |l| (l.level, l.motion_start + l.motion.len()));
+    let take = s.take.as_ref().map(|t| {
+        serde_json::json!({
+            "name": t.name,
+            "frames": t.features.len(),
+            "motion_frames": t.motion.len(),
+            "motion_seed": t.motion_seed,
+        })
+    });
+    let playback = s
+        .player
+        .as_ref()
+        .map(|p| serde_json::json!({ "playing": p.is_playing(), "duration_s": p.duration_s }));
+    let value = serde_json::json!({
+        "backend": s.backend,
+        "adapter": s.adapter,
+        "render_scale": s.render_scale,
+        "gpu_skinning": s.gpu_skinning,
+        "generator": match s.generator_kind {
+            state::GeneratorKind::Gpu => "gpu",
+            state::GeneratorKind::Cpu => "cpu",
+        },
+        "gpu_check_max_diff": s.gpu_check_max_diff,
+        "notice": s.notice,
+        "error": s.error,
+        "mic": s.mic.label(),
+        "mic_level": mic_level,
+        "live_motion_frames": live_frames,
+        "seed": s.seed,
+        "chunks_generated": s.chunks_generated,
+        "frames_rendered": s.frames_rendered,
+        "last_generator_ms": s.last_generator_ms,
+        "fps": s.fps(),
+        "frame_ms_p95": s.frame_ms_p95(),
+        "first_frame_ms": s.first_frame_ms,
+        "latency_s": s.latency_s,
+        "progress": s.progress,
+        "avatar": s.avatar_name,
+        "take": take,
+        "playback": playback,
+        "loads": s.loads,
+        "pose": s.pose.to_vec(),
+    });
+    Ok(value.to_string())
+}
+
+/// `window.gesticulate.setSeed(n)`: resolves when the take's motion for `n` is ready.
+#[wasm_bindgen(js_name = setSeed)]
+pub async fn set_seed(seed: f64) -> Result<(), JsValue> {
+    if !(seed.is_finite() && seed >= 0.0 && seed <= 2f64.powi(53)) {
+        return Err(js_err(format!(
+            "seed must be a whole number >= 0, got {seed}"
+        )));
+    }
+    actions::set_seed(&shared()?, seed as u64)
+        .await
+        .map_err(js_err)
+}
+
+/// `window.gesticulate.loadAudio(url)`: fetch, decode, analyse, play; resolves once the
+/// motion is generated.
+#[wasm_bindgen(js_name = loadAudio)]
+pub async fn load_audio(url: String) -> Result<(), JsValue> {
+    actions::load_audio_url(&shared()?, &url)
+        .await
+        .map_err(js_err)
+}
+
+/// `window.gesticulate.loadAvatar(url)`: fetch a `.glb` and show it (or reject with why not).
+#[wasm_bindgen(js_name = loadAvatar)]
+pub async fn load_avatar(url: String) -> Result<(), JsValue> {
+    let shared = shared()?;
+    let bytes = audio::fetch_bytes(&url).await.map_err(js_err)?;
+    let name = url.rsplit('/').next().unwrap_or(&url).to_string();
+    {
+        let mut s = shared.borrow_mut();
+        s.avatar_outcome = None;
+        s.avatar_request = Some((bytes, name));
+    }
+    // The app loads it on its next frame.
+    loop {
+        let outcome = shared.borrow_mut().avatar_outcome.take();
+        if let Some(outcome) = outcome {
+            return outcome.map_err(js_err);
+        }
+        worker::sleep_ms(20).await;
+    }
+}
+
+/// `window.gesticulate.startMic()`.
+#[wasm_bindgen(js_name = startMic)]
+pub async fn start_mic() -> Result<(), JsValue> {
+    actions::start_mic(&shared()?).await.map_err(js_err)
+}
+
+/// `window.gesticulate.stopMic()`.
+#[wasm_bindgen(js_name = stopMic)]
+pub fn stop_mic() -> Result<(), JsValue> {
+    actions::stop_mic(&shared()?);
+    Ok(())
+}
+
+/// `window.gesticulate.poseAt(t)`: the file take's pose (36 numbers) at `t_s` seconds.
+#[wasm_bindgen(js_name = poseAt)]
+pub fn pose_at(t_s: f64) -> Result<Vec<f32>, JsValue> {
+    let shared = shared()?;
+    let s = shared.borrow();
+    let take = s
+        .take
+        .as_ref()
+        .filter(|t| !t.motion.is_empty())
+        .ok_or_else(|| js_err("no generated motion yet".to_string()))?;
+    Ok(app::pose_vector(&avatar::pose::sample(
+        &take.motion,
+        gesture_model::MOTION_FPS as f32,
+        t_s as f32,
+    ))
+    .to_vec())
+}
+
+/// `window.gesticulate.seek(t)`: moves file playback to `t_s` seconds.
+#[wasm_bindgen]
+pub fn seek(t_s: f64) -> Result<(), JsValue> {
+    let shared = shared()?;
+    let mut s = shared.borrow_mut();
+    let player = s
+        .player
+        .as_mut()
+        .ok_or_else(|| js_err("no audio loaded".to_string()))?;
+    player.seek(t_s).map_err(js_err)
+}
+
+/// `window.gesticulate.exportBvh()`: downloads the take as BVH and returns its text.
+#[wasm_bindgen(js_name = exportBvh)]
+pub fn export_bvh() -> Result<String, JsValue> {
+    actions::export_bvh(&shared()?).map_err(js_err)
+}
+
+/// `window.gesticulate.exportWav()`: downloads the file take's audio as WAV.
+#[wasm_bindgen(js_name = exportWav)]
+pub fn export_wav() -> Result<(), JsValue> {
+    actions::export_wav(&shared()?).map_err(js_err)
+}

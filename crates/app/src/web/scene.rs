@@ -1,0 +1,186 @@
+//! The avatar drawn into an offscreen texture that egui shows as an image.
+//!
+//! Why render-to-texture rather than an egui paint callback: the avatar crate's renderer opens
+//! its own render pass (4x MSAA, depth, resolve into the caller's view), which a paint callback
+//! (handed egui's already-open pass) cannot host. The texture has the avatar crate's headless
+//! format (`Rgba8UnormSrgb`), the same kind of texture egui samples for its own images.
+//! Without compute shaders (WebGL2) the avatar is skinned on the CPU instead
+//! ([`super::scene_cpu`]).
+
+use avatar::camera::View;
+use avatar::gpu::AvatarRenderer;
+use avatar::pose::JointRotations;
+use avatar::{Avatar, Retarget};
+
+use super::scene_cpu::CpuRenderer;
+
+/// How the avatar is skinned and drawn.
+enum Draw {
+    /// The avatar crate's compute skinning + MSAA renderer (WebGPU).
+    Gpu(AvatarRenderer),
+    /// CPU skinning and a plain pipeline (WebGL2).
+    Cpu(CpuRenderer),
+}
+
+/// Colour format of the offscreen target.
+const FORMAT: wgpu::TextureFormat = avatar::headless::FORMAT;
+/// Largest side of the offscreen target, so a huge window cannot request a huge texture.
+const MAX_SIDE_PX: u32 = 2048;
+
+/// The offscreen colour target of one size, registered with egui.
+struct Target {
+    size_px: (u32, u32),
+    view: wgpu::TextureView,
+    egui_id: egui::TextureId,
+}
+
+/// One loaded avatar: geometry on the GPU, its retargeting and framing.
+pub struct Scene {
+    avatar: Avatar,
+    retarget: Retarget,
+    renderer: Draw,
+    /// Camera for the current aspect ratio (recomputed when the aspect changes).
+    view: Option<(f32, View)>,
+    target: Option<Target>,
+}
+
+impl Scene {
+    /// Loads a `.glb`, retargets the model's joints onto it and uploads it; `compute` picks
+    /// GPU skinning. Every failure is a readable message (bad file, no skin, unmappable
+    /// skeleton, too-large textures).
+    pub fn load(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        glb: &[u8],
+        name: &str,
+        compute: bool,
+    ) -> Result<Self, String> {
+        let avatar =
+            avatar::load_glb(glb).map_err(|e| format!("{name}: not a usable avatar: {e}"))?;
+        let retarget = Retarget::new(&avatar, None)
+            .map_err(|e| format!("{name}: cannot retarget the gesture skeleton: {e}"))?;
+        let renderer = if compute {
+            Draw::Gpu(
+                AvatarRenderer::new(device, queue, &avatar, FORMAT)
+                    .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
+            )
+        } else {
+            Draw::Cpu(
+                CpuRenderer::new(device, &avatar, FORMAT)
+                    .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
+            )
+        };
+        Ok(Self {
+            avatar,
+            retarget,
+            renderer,
+            view: None,
+            target: None,
+        })
+    }
+
+    /// Skins and draws the avatar in `rotations` at `width_px` x `height_px` and returns the
+    /// egui texture holding the picture (valid until the next call).
+    pub fn render(
+        &mut self,
+        state: &egui_wgpu::RenderState,
+        rotations: &JointRotations,
+        width_px: u32,
+        height_px: u32,
+    ) -> Result<egui::TextureId, String> {
+        let (w, h) = (
+            width_px.clamp(1, MAX_SIDE_PX),
+            height_px.clamp(1, MAX_SIDE_PX),
+        );
+        let device = &state.device;
+        let aspect = w as f32 / h as f32;
+        let view = match self.view {
+            Some((a, v)) if (a - aspect).abs() < 1e-3 => v,
+            _ => {
+                let v = avatar::headless::rest_view(&self.avatar, &self.retarget, aspect);
+                self.view = Some((aspect, v));
+                v
+            }
+        };
+        if self.target.as_ref().is_none_or(|t| t.size_px != (w, h)) {
+            self.target = Some(self.make_target(state, w, h));
+        }
+        let Some(target) = self.target.as_ref() else {
+            return Err("no render target".to_string());
+        };
+        let locals = self.retarget.pose(&self.avatar, rotations);
+        let world = self.avatar.world_matrices(&locals);
+        let palette = self.avatar.palette_matrices(&world);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("avatar frame"),
+        });
+        match &mut self.renderer {
+            Draw::Gpu(renderer) => {
+                renderer
+                    .set_palette(&state.queue, &palette)
+                    .map_err(|e| e.to_string())?;
+                renderer.set_view(&state.queue, &view, aspect);
+                renderer.encode(device, &mut encoder, &target.view, w, h);
+            }
+            Draw::Cpu(renderer) => renderer.encode(
+                device,
+                &state.queue,
+                &mut encoder,
+                &target.view,
+                (w, h),
+                &self.avatar,
+                &palette,
+                &view,
+            ),
+        }
+        state.queue.submit([encoder.finish()]);
+        Ok(target.egui_id)
+    }
+
+    fn make_target(&mut self, state: &egui_wgpu::RenderState, w: u32, h: u32) -> Target {
+        let texture = state.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("avatar view"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let mut egui_renderer = state.renderer.write();
+        let egui_id = match self.target.take() {
+            Some(old) => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &state.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                    old.egui_id,
+                );
+                old.egui_id
+            }
+            None => egui_renderer.register_native_texture(
+                &state.device,
+                &view,
+                wgpu::FilterMode::Linear,
+            ),
+        };
+        Target {
+            size_px: (w, h),
+            view,
+            egui_id,
+        }
+    }
+
+    /// Gives the egui texture back (when another avatar replaces this one).
+    pub fn release(&mut self, state: &egui_wgpu::RenderState) {
+        if let Some(target) = self.target.take() {
+            state.renderer.write().free_texture(&target.egui_id);
+        }
+    }
+}

@@ -1,0 +1,255 @@
+//! The avatar on WebGL2: skinned on the CPU (`avatar::skin_cpu`, the GPU kernel's reference),
+//! drawn with one plain render pipeline (`shaders/avatar_fallback.wgsl`).
+//!
+//! Why: the avatar crate's renderer skins in a compute shader, which WebGL2 lacks. This path
+//! keeps the page animating in browsers without WebGPU; it draws base colours only (no
+//! textures, no MSAA), which is enough to see the gestures.
+
+use avatar::camera::View;
+use avatar::Avatar;
+use bytemuck::{Pod, Zeroable};
+use glam::Mat4;
+use wgpu::util::DeviceExt;
+
+const SHADER: &str = include_str!("../../../../shaders/avatar_fallback.wgsl");
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct FallbackVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    color: [f32; 3],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct SceneUniform {
+    view_proj: [[f32; 4]; 4],
+    key_dir: [f32; 4],
+    fill_dir: [f32; 4],
+    up: [f32; 4],
+}
+
+/// GPU resources of the CPU-skinned avatar.
+pub struct CpuRenderer {
+    pipeline: wgpu::RenderPipeline,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    scene: wgpu::Buffer,
+    scene_group: wgpu::BindGroup,
+    /// Base colour of every vertex, in upload order.
+    colors: Vec<[f32; 3]>,
+    depth: Option<((u32, u32), wgpu::TextureView)>,
+    upload: Vec<FallbackVertex>,
+}
+
+impl CpuRenderer {
+    pub fn new(
+        device: &wgpu::Device,
+        avatar: &Avatar,
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, String> {
+        let mut colors = Vec::with_capacity(avatar.vertex_count());
+        let mut indices: Vec<u32> = Vec::new();
+        for primitive in &avatar.primitives {
+            let base = colors.len() as u32;
+            let c = avatar
+                .materials
+                .get(primitive.material)
+                .map_or([0.8, 0.8, 0.8], |m| {
+                    [m.base_color[0], m.base_color[1], m.base_color[2]]
+                });
+            colors.extend(std::iter::repeat_n(c, primitive.vertices.len()));
+            indices.extend(primitive.indices.iter().map(|i| base + i));
+        }
+        if colors.is_empty() || indices.is_empty() {
+            return Err("the avatar has no triangles to draw".to_string());
+        }
+        let vertices = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("fallback avatar vertices"),
+            size: (colors.len() * std::mem::size_of::<FallbackVertex>()) as u64,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let index_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("fallback avatar indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let scene = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("fallback scene"),
+            size: std::mem::size_of::<SceneUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("avatar_fallback"),
+            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("fallback scene"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("fallback scene"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: scene.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("fallback avatar"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("fallback avatar"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<FallbackVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
+                })],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        Ok(Self {
+            pipeline,
+            vertices,
+            indices: index_buf,
+            index_count: indices.len() as u32,
+            scene,
+            scene_group,
+            upload: Vec::with_capacity(colors.len()),
+            colors,
+            depth: None,
+        })
+    }
+
+    /// Skins the avatar with `palette` on the CPU and records its drawing into `target`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn encode(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        size_px: (u32, u32),
+        avatar: &Avatar,
+        palette: &[Mat4],
+        view: &View,
+    ) {
+        self.upload.clear();
+        let mut colors = self.colors.iter();
+        for primitive in &avatar.primitives {
+            for v in &primitive.vertices {
+                let s = avatar::skin_cpu::skin_vertex(v, palette);
+                self.upload.push(FallbackVertex {
+                    position: s.position.to_array(),
+                    normal: s.normal.to_array(),
+                    color: colors.next().copied().unwrap_or([0.8; 3]),
+                });
+            }
+        }
+        queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&self.upload));
+        let aspect = size_px.0 as f32 / size_px.1.max(1) as f32;
+        let uniform = SceneUniform {
+            view_proj: view.view_proj(aspect).to_cols_array_2d(),
+            key_dir: view.key_dir.extend(0.0).to_array(),
+            fill_dir: view.fill_dir.extend(0.0).to_array(),
+            up: view.up.extend(0.0).to_array(),
+        };
+        queue.write_buffer(&self.scene, 0, bytemuck::bytes_of(&uniform));
+        if self.depth.as_ref().is_none_or(|(s, _)| *s != size_px) {
+            let depth = device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("fallback depth"),
+                    size: wgpu::Extent3d {
+                        width: size_px.0,
+                        height: size_px.1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default());
+            self.depth = Some((size_px, depth));
+        }
+        let Some((_, depth)) = self.depth.as_ref() else {
+            return;
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("fallback avatar"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: 0.035,
+                        g: 0.04,
+                        b: 0.05,
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.scene_group, &[]);
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..self.index_count, 0, 0..1);
+    }
+}

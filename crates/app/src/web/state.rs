@@ -1,0 +1,213 @@
+//! What the page knows, shared by the egui app, the generation worker and the automation API.
+//!
+//! One `Rc<RefCell<State>>` (the page is single-threaded); nobody holds a borrow across an
+//! `await`, so the three never collide.
+
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::rc::Rc;
+
+use gesture_model::skeleton::POSE_DIM;
+use gesture_model::synth::Pose;
+use gesture_model::Model;
+
+use super::audio::Player;
+
+pub type Shared = Rc<RefCell<State>>;
+
+/// Which generator runs the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GeneratorKind {
+    /// The WGSL kernels on the page's WebGPU device.
+    Gpu,
+    /// The CPU reference generator in wasm (WebGL2 or no GPU at all).
+    Cpu,
+}
+
+/// A file (or fetched URL) with its features and generated motion.
+pub struct Take {
+    pub name: String,
+    /// Mono samples as decoded, at `sample_rate_hz` (kept for the WAV export).
+    pub samples: Vec<f32>,
+    pub sample_rate_hz: u32,
+    /// 20 fps `[power_db, f0_semitone, voiced_fraction]`.
+    pub features: Vec<[f32; 3]>,
+    /// Generated motion for `motion_seed` (empty until the first generation finishes).
+    pub motion: Vec<Pose>,
+    pub motion_seed: Option<u64>,
+}
+
+/// A request for the generation worker to (re)generate the file take's motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FileJob {
+    pub generation: u64,
+    pub seed: u64,
+}
+
+/// The microphone's state as the API reports it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MicState {
+    Off,
+    Starting,
+    On,
+    Denied(String),
+}
+
+impl MicState {
+    pub fn label(&self) -> &str {
+        match self {
+            MicState::Off => "off",
+            MicState::Starting => "starting",
+            MicState::On => "on",
+            MicState::Denied(_) => "denied",
+        }
+    }
+}
+
+/// Live (microphone) input: raw samples waiting for the extractor, and the motion queue.
+pub struct Live {
+    /// Distinguishes microphone sessions (the worker restarts its analysis on a new one).
+    pub session: u64,
+    pub sample_rate_hz: u32,
+    /// Samples from the AudioWorklet not yet analysed.
+    pub pending: Vec<f32>,
+    /// 20 fps features so far (for the plot), `[power_db, f0, voiced]`.
+    pub features: VecDeque<[f32; 3]>,
+    /// Index of the first frame in `features`.
+    pub features_start: usize,
+    /// Motion frames ready to show, frame `motion_start + i` is at `i` in the queue.
+    pub motion: VecDeque<Pose>,
+    pub motion_start: usize,
+    /// Audio clock (AudioContext seconds) of live sample 0.
+    pub started_ctx_s: f64,
+    /// Samples received since the start.
+    pub samples_received: u64,
+    /// RMS level of the last block (0..1), for the meter.
+    pub level: f32,
+    /// Chunk boundaries (frame index) generated so far, for the plot.
+    pub chunk_starts: VecDeque<usize>,
+    /// Where playback of the motion queue is (frames, fractional).
+    pub play_frame: f64,
+}
+
+/// Everything the page shows and the API reports.
+pub struct State {
+    pub model: Model,
+    pub backend: String,
+    pub adapter: String,
+    /// Avatar texture resolution relative to the view (below 1 on software renderers).
+    pub render_scale: f32,
+    /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
+    pub gpu_skinning: bool,
+    pub generator_kind: GeneratorKind,
+    pub notice: Option<String>,
+    /// The last error shown in the page (bad file, bad avatar, mic denied).
+    pub error: Option<String>,
+    pub seed: u64,
+    pub chunks_generated: u64,
+    pub frames_rendered: u64,
+    pub last_generator_ms: f64,
+    pub pose: Pose,
+    pub take: Option<Take>,
+    pub player: Option<Player>,
+    /// Busy text shown while decoding / analysing / generating.
+    pub progress: Option<String>,
+    pub file_generation: u64,
+    pub file_job: Option<FileJob>,
+    pub mic: MicState,
+    pub live: Option<Live>,
+    /// Mic-to-motion latency of the last shown live frame, seconds.
+    pub latency_s: Option<f64>,
+    /// An avatar file waiting to be loaded by the app (bytes, name).
+    pub avatar_request: Option<(Vec<u8>, String)>,
+    /// How the last avatar request went (for `loadAvatar`).
+    pub avatar_outcome: Option<Result<(), String>>,
+    /// The default avatar's bytes (to come back to with one click).
+    pub default_avatar: Vec<u8>,
+    pub avatar_name: String,
+    /// Frame times (ms) of the last frames, for the fps readout.
+    pub frame_ms: VecDeque<f64>,
+    /// Set when the page's first animated frame was drawn (performance.now() ms).
+    pub first_frame_ms: Option<f64>,
+    /// The page's audio context (created at start; resumed on the first play).
+    pub audio_ctx: Option<web_sys::AudioContext>,
+    /// The running microphone, if any.
+    pub mic_handle: Option<super::mic::Mic>,
+    pub mic_session: u64,
+    /// Largest |GPU - CPU| difference of the start-up check of the GPU generator.
+    pub gpu_check_max_diff: Option<f32>,
+    /// Text of the file being loaded or the last load's outcome.
+    pub loads: u64,
+}
+
+impl State {
+    pub fn new(model: Model, default_avatar: Vec<u8>, seed: u64) -> Self {
+        Self {
+            model,
+            backend: "starting".to_string(),
+            adapter: String::new(),
+            render_scale: 1.0,
+            gpu_skinning: false,
+            generator_kind: GeneratorKind::Cpu,
+            notice: None,
+            error: None,
+            seed,
+            chunks_generated: 0,
+            frames_rendered: 0,
+            last_generator_ms: 0.0,
+            pose: [0.0; POSE_DIM],
+            take: None,
+            player: None,
+            progress: None,
+            file_generation: 0,
+            file_job: None,
+            mic: MicState::Off,
+            live: None,
+            latency_s: None,
+            avatar_request: None,
+            avatar_outcome: None,
+            default_avatar,
+            avatar_name: "default mannequin".to_string(),
+            frame_ms: VecDeque::new(),
+            first_frame_ms: None,
+            audio_ctx: None,
+            mic_handle: None,
+            mic_session: 0,
+            gpu_check_max_diff: None,
+            loads: 0,
+        }
+    }
+
+    /// Asks the worker for the file take's motion with the current seed (playback goes on).
+    pub fn request_file_motion(&mut self) {
+        if self.take.is_some() {
+            self.file_generation += 1;
+            self.file_job = Some(FileJob {
+                generation: self.file_generation,
+                seed: self.seed,
+            });
+        }
+    }
+
+    /// 95th percentile of the recent frame times, ms.
+    pub fn frame_ms_p95(&self) -> Option<f64> {
+        let mut v: Vec<f64> = self.frame_ms.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        v.get((v.len() * 95 / 100).min(v.len().saturating_sub(1)))
+            .copied()
+    }
+
+    /// Frames per second over the recent frames.
+    pub fn fps(&self) -> f64 {
+        let n = self.frame_ms.len();
+        if n < 2 {
+            return 0.0;
+        }
+        let total: f64 = self.frame_ms.iter().sum();
+        if total <= 0.0 {
+            0.0
+        } else {
+            1000.0 * n as f64 / total
+        }
+    }
+}

@@ -1,0 +1,287 @@
+//! Chunked synthesis driven one chunk at a time, for generators that answer asynchronously.
+//!
+//! `gesture_model::synth::synthesize` calls a synchronous generator in a loop. In the browser
+//! the GPU answers through a promise (a buffer mapping resolves only after control returns to
+//! the event loop), and live input arrives a few frames at a time, so this module turns the same
+//! algorithm (DESIGN.md 5: 34-frame chunks, hop 30, the previous chunk's last 4 raw frames as
+//! seed, cross-fade 0.8 / 0.6 / 0.4 / 0.2, de-normalisation) into a state machine: ask
+//! [`ChunkedSynthesis::next_inputs`], run them however, hand the outputs to
+//! [`ChunkedSynthesis::accept`]. Frames become final as soon as no later chunk can change them.
+//! Its output equals `synthesize` exactly (tested below), so a seed means the same motion in
+//! the CLI and in the page. Pure Rust: it builds and is tested natively too.
+
+use gesture_model::generator::ChunkInput;
+use gesture_model::manifest::Manifest;
+use gesture_model::noise::chunk_noise;
+use gesture_model::skeleton::POSE_DIM;
+use gesture_model::synth::{crossfade_weight, normalise_features, Pose};
+use gesture_model::ModelError;
+
+/// Synthesis of one or more takes (one per seed) over a growing sequence of feature frames.
+#[derive(Debug, Clone)]
+pub struct ChunkedSynthesis {
+    chunk_frames: usize,
+    seed_frames: usize,
+    hop_frames: usize,
+    audio_dim: usize,
+    noise_dim: usize,
+    motion_mean: Vec<f32>,
+    motion_std: Vec<f32>,
+    manifest: Manifest,
+    /// Normalised audio features, `frames x audio_dim`.
+    audio: Vec<f32>,
+    frames: usize,
+    /// No more features will come: the last chunk may run past the end (last frame repeated).
+    finished: bool,
+    seeds: Vec<u64>,
+    /// Chunks generated so far.
+    chunks_done: usize,
+    /// Normalised, cross-faded motion per seed (frames `0 .. chunks_done * hop + chunk`).
+    timelines: Vec<Vec<[f32; POSE_DIM]>>,
+    seed_poses: Vec<Vec<f32>>,
+}
+
+impl ChunkedSynthesis {
+    /// An empty synthesis for `seeds` (one take each).
+    pub fn new(manifest: &Manifest, seeds: &[u64]) -> Self {
+        let arch = &manifest.architecture;
+        Self {
+            chunk_frames: arch.chunk_frames,
+            seed_frames: arch.seed_frames,
+            hop_frames: manifest.chunk.hop_frames,
+            audio_dim: arch.audio_dim,
+            noise_dim: arch.noise_dim,
+            motion_mean: manifest.motion.mean.clone(),
+            motion_std: manifest.motion.std.clone(),
+            manifest: manifest.clone(),
+            audio: Vec::new(),
+            frames: 0,
+            finished: false,
+            seeds: seeds.to_vec(),
+            chunks_done: 0,
+            timelines: vec![Vec::new(); seeds.len()],
+            seed_poses: vec![vec![0.0; arch.chunk_frames * POSE_DIM]; seeds.len()],
+        }
+    }
+
+    /// A synthesis over a whole file's features, already finished.
+    pub fn for_file(
+        manifest: &Manifest,
+        features: &[[f32; 3]],
+        seeds: &[u64],
+    ) -> Result<Self, ModelError> {
+        let mut s = Self::new(manifest, seeds);
+        s.push_features(features)?;
+        s.finish();
+        Ok(s)
+    }
+
+    /// Appends 20 fps prosody frames (`[power_db, f0_semitone, voiced_fraction]`).
+    pub fn push_features(&mut self, features: &[[f32; 3]]) -> Result<(), ModelError> {
+        let normalised = normalise_features(&self.manifest, features)?;
+        self.audio.extend_from_slice(&normalised);
+        self.frames += features.len();
+        Ok(())
+    }
+
+    /// Marks the end of the features; the remaining frames get a (padded) last chunk.
+    pub fn finish(&mut self) {
+        self.finished = true;
+    }
+
+    /// Feature frames pushed so far.
+    pub fn feature_frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Chunks generated so far.
+    pub fn chunks_done(&self) -> usize {
+        self.chunks_done
+    }
+
+    /// Chunks the whole take needs (known once finished; so far needed otherwise).
+    pub fn chunks_needed(&self) -> usize {
+        if self.frames == 0 {
+            0
+        } else {
+            gesture_model::synth::chunk_count(self.frames, self.chunk_frames, self.hop_frames)
+        }
+    }
+
+    /// The inputs of the next chunk (one per seed), when its features are all there (or the
+    /// features are finished) and it is still needed.
+    pub fn next_inputs(&self) -> Option<Vec<ChunkInput>> {
+        let k = self.chunks_done;
+        let start = k * self.hop_frames;
+        let ready = if self.finished {
+            self.frames > 0 && k < self.chunks_needed()
+        } else {
+            start + self.chunk_frames <= self.frames
+        };
+        if !ready {
+            return None;
+        }
+        let f = self.audio_dim;
+        let window: Vec<f32> = (0..self.chunk_frames)
+            .flat_map(|t| {
+                let src = (start + t).min(self.frames - 1);
+                self.audio[src * f..(src + 1) * f].iter().copied()
+            })
+            .collect();
+        Some(
+            self.seeds
+                .iter()
+                .zip(&self.seed_poses)
+                .map(|(&seed, poses)| ChunkInput {
+                    audio: window.clone(),
+                    z: chunk_noise(seed, k as u64, self.noise_dim),
+                    seed: poses.clone(),
+                })
+                .collect(),
+        )
+    }
+
+    /// Takes the generator's outputs for the inputs of [`Self::next_inputs`].
+    pub fn accept(&mut self, outputs: &[Vec<f32>]) -> Result<(), ModelError> {
+        let (chunk, seed_frames, hop) = (self.chunk_frames, self.seed_frames, self.hop_frames);
+        if outputs.len() != self.seeds.len() || outputs.iter().any(|o| o.len() != chunk * POSE_DIM)
+        {
+            return Err(ModelError::input("generator output", "has the wrong size"));
+        }
+        let k = self.chunks_done;
+        for ((timeline, out), poses) in self
+            .timelines
+            .iter_mut()
+            .zip(outputs)
+            .zip(&mut self.seed_poses)
+        {
+            timeline.resize(k * hop + chunk, [0.0; POSE_DIM]);
+            for t in 0..chunk {
+                let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
+                let dst = &mut timeline[k * hop + t];
+                let w_prev = if k > 0 && t < seed_frames {
+                    crossfade_weight(t, seed_frames)
+                } else {
+                    0.0
+                };
+                for (d, v) in dst.iter_mut().zip(frame) {
+                    *d = w_prev * *d + (1.0 - w_prev) * v;
+                }
+            }
+            poses.fill(0.0);
+            poses[..seed_frames * POSE_DIM]
+                .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+        }
+        self.chunks_done += 1;
+        Ok(())
+    }
+
+    /// Frames no later chunk will change: all the audio's frames once finished and complete,
+    /// else those before the next chunk's overlap.
+    pub fn final_frames(&self) -> usize {
+        if self.finished && self.chunks_done >= self.chunks_needed() {
+            self.frames
+        } else {
+            (self.chunks_done * self.hop_frames).min(self.frames)
+        }
+    }
+
+    /// De-normalised motion of take `take` (index into the seeds), frames `from .. to`.
+    pub fn motion(&self, take: usize, from: usize, to: usize) -> Vec<Pose> {
+        let Some(timeline) = self.timelines.get(take) else {
+            return Vec::new();
+        };
+        let to = to.min(timeline.len()).min(self.frames);
+        timeline
+            .get(from.min(to)..to)
+            .unwrap_or_default()
+            .iter()
+            .map(|pose| {
+                let mut p = *pose;
+                for ((v, m), s) in p.iter_mut().zip(&self.motion_mean).zip(&self.motion_std) {
+                    *v = *v * s + m;
+                }
+                p
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gesture_model::synth::{synthesize, Smoothing};
+    use gesture_model::{ChunkGenerator, CpuGenerator, Model};
+
+    fn features(frames: usize) -> Vec<[f32; 3]> {
+        (0..frames)
+            .map(|i| {
+                let t = i as f32 * 0.05;
+                [-30.0 + 10.0 * (t * 3.0).sin(), 50.0 + 4.0 * t.cos(), 0.5]
+            })
+            .collect()
+    }
+
+    fn drive(s: &mut ChunkedSynthesis, generator: &mut CpuGenerator) {
+        while let Some(inputs) = s.next_inputs() {
+            let out = generator.generate(&inputs).expect("generator runs");
+            s.accept(&out).expect("outputs fit");
+        }
+    }
+
+    #[test]
+    fn equals_synthesize_for_files_and_streams() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = CpuGenerator::new(model.weights.clone());
+        // 1 chunk exactly, a padded last chunk, and a long take.
+        for frames in [34, 95, 130] {
+            let feats = features(frames);
+            let seeds = [7, 8];
+            let want = synthesize(
+                &model.manifest,
+                &mut generator,
+                &feats,
+                &seeds,
+                Smoothing::None,
+            )
+            .expect("reference synthesis");
+            let mut file = ChunkedSynthesis::for_file(&model.manifest, &feats, &seeds)
+                .expect("features are finite");
+            drive(&mut file, &mut generator);
+            // The same features arriving 7 frames at a time, as from a microphone.
+            let mut live = ChunkedSynthesis::new(&model.manifest, &seeds);
+            let mut final_so_far = 0;
+            for part in feats.chunks(7) {
+                live.push_features(part).expect("finite");
+                drive(&mut live, &mut generator);
+                assert!(
+                    live.final_frames() >= final_so_far,
+                    "final frames never shrink"
+                );
+                final_so_far = live.final_frames();
+            }
+            live.finish();
+            drive(&mut live, &mut generator);
+            assert_eq!(file.final_frames(), frames);
+            assert_eq!(live.final_frames(), frames);
+            for (take, expected) in want.iter().enumerate() {
+                assert_eq!(&file.motion(take, 0, frames), expected, "file take {take}");
+                assert_eq!(&live.motion(take, 0, frames), expected, "live take {take}");
+            }
+        }
+    }
+
+    #[test]
+    fn live_chunks_wait_for_their_features() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut s = ChunkedSynthesis::new(&model.manifest, &[1]);
+        s.push_features(&features(33)).expect("finite");
+        assert!(
+            s.next_inputs().is_none(),
+            "33 frames do not make a 34-frame chunk"
+        );
+        s.push_features(&features(1)).expect("finite");
+        assert_eq!(s.next_inputs().map(|v| v.len()), Some(1));
+        assert!(s.push_features(&[[f32::NAN, 0.0, 0.0]]).is_err());
+    }
+}

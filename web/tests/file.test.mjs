@@ -1,0 +1,128 @@
+// The file path: real speech loaded by URL (WAV, plus OGG / FLAC / MP3 made from it when an
+// encoder is installed), motion generated for the whole file, the same seed gives the same
+// poses and another seed different ones, and the BVH export downloads a file the trainer's
+// BVH reader loads.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync, spawnSync } from 'node:child_process';
+import {
+  ROOT, ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, maxAbsDiff,
+} from './harness.mjs';
+
+const SPEECH = 'speech/arctic_a0007.wav';
+const TIMES_S = [0.3, 1.0, 1.9, 2.8, 3.6];
+
+function have(cmd) {
+  return spawnSync('sh', ['-c', `command -v ${cmd}`]).status === 0;
+}
+
+/// Encodes the WAV into other formats with what is installed (sox: OGG, FLAC; ffmpeg or lame: MP3).
+function encodings(wav) {
+  const out = [];
+  if (have('sox')) {
+    for (const ext of ['ogg', 'flac']) {
+      const file = path.join(ARTIFACTS, `speech.${ext}`);
+      execFileSync('sox', [wav, file]);
+      out.push(ext);
+    }
+  }
+  const mp3 = path.join(ARTIFACTS, 'speech.mp3');
+  if (have('ffmpeg')) {
+    execFileSync('ffmpeg', ['-y', '-loglevel', 'error', '-i', wav, mp3]);
+    out.push('mp3');
+  } else if (have('lame')) {
+    execFileSync('lame', ['--quiet', wav, mp3]);
+    out.push('mp3');
+  } else {
+    console.log('# no MP3 encoder (ffmpeg or lame) installed: MP3 decoding not tested');
+  }
+  return out;
+}
+
+async function posesAt(page, times) {
+  return page.evaluate(async (ts) => Promise.all(ts.map((t) => window.gesticulate.poseAt(t))), times);
+}
+
+test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist missing: run scripts/build-web.sh') || (!dataFile(SPEECH) && `../shared/data/${SPEECH} missing`) }, async () => {
+  const server = await serve();
+  const browser = await launch({ webgpu: true });
+  try {
+    const { page, errors } = await openPage(browser.context, server.url, '?seed=5');
+    const t0 = Date.now();
+    await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+    let s = await status(page);
+    console.log(`# loaded + generated ${SPEECH} in ${Date.now() - t0} ms: ${s.take.frames} frames, ${s.chunks_generated} chunks, last ${s.last_generator_ms.toFixed(1)} ms/chunk on ${s.generator}`);
+    assert.equal(s.error, null);
+    assert.equal(s.take.motion_seed, 5);
+    assert.ok(Math.abs(s.take.frames - 80) <= 2, `4.0 s at 20 fps: ${s.take.frames} frames`);
+    assert.equal(s.take.motion_frames, s.take.frames);
+    assert.ok(s.playback.playing, 'the file plays');
+
+    const a = await posesAt(page, TIMES_S);
+    // Right after asking for a new seed the file still plays (the old motion until the new
+    // one is complete).
+    const during = await page.evaluate(async () => {
+      const done = window.gesticulate.setSeed(6);
+      const st = await window.gesticulate.status();
+      await done;
+      return st;
+    });
+    assert.ok(during.playback.playing, 'changing the seed does not stop playback');
+    s = await status(page);
+    assert.equal(s.take.motion_seed, 6);
+    const b = await posesAt(page, TIMES_S);
+    await page.evaluate(() => window.gesticulate.setSeed(5));
+    const c = await posesAt(page, TIMES_S);
+    for (let i = 0; i < TIMES_S.length; i += 1) {
+      assert.equal(maxAbsDiff(a[i], c[i]), 0, `same seed, same pose at ${TIMES_S[i]} s`);
+    }
+    const seedDiff = Math.max(...TIMES_S.map((_, i) => maxAbsDiff(a[i], b[i])));
+    assert.ok(seedDiff > 1e-3, `different seeds differ (max ${seedDiff})`);
+    assert.match(page.url(), /[?&]seed=5\b/, 'the seed is in the address');
+
+    // The pose follows playback: samples a moment apart differ.
+    await page.evaluate(() => window.gesticulate.seek(0.5));
+    const p1 = (await status(page)).pose;
+    await page.waitForTimeout(700);
+    const p2 = (await status(page)).pose;
+    assert.ok(maxAbsDiff(p1, p2) > 1e-4, 'the avatar moves while the file plays');
+
+    // BVH export: a download the trainer's reader accepts.
+    const [download] = await Promise.all([
+      page.waitForEvent('download'),
+      page.evaluate(() => window.gesticulate.exportBvh()),
+    ]);
+    const bvhPath = path.join(ARTIFACTS, 'take.bvh');
+    await download.saveAs(bvhPath);
+    const bvh = fs.readFileSync(bvhPath, 'utf8');
+    assert.match(bvh, /^HIERARCHY/);
+    const python = path.join(ROOT, 'trainer', '.venv', 'bin', 'python');
+    if (fs.existsSync(python)) {
+      const out = execFileSync(python, ['-c',
+        'import sys; from pathlib import Path; from gesticulate_trainer.bvh import read_bvh, model_rotvecs; b = read_bvh(Path(sys.argv[1])); r = model_rotvecs(b); print(b.frame_count, b.frame_time_s, r.shape)',
+        bvhPath], { cwd: path.join(ROOT, 'trainer') }).toString().trim();
+      console.log(`# the trainer's BVH reader loaded the export: ${out}`);
+      const [frames, frameTime] = out.split(' ');
+      assert.equal(Number(frames), s.take.frames, 'every motion frame exported');
+      assert.ok(Math.abs(Number(frameTime) - 0.05) < 1e-6, '20 fps');
+    } else {
+      console.log('# trainer/.venv missing: BVH export checked for its header only');
+    }
+
+    // Other formats through decodeAudioData.
+    for (const ext of encodings(dataFile(SPEECH))) {
+      await page.evaluate((u) => window.gesticulate.loadAudio(u), `__gen/speech.${ext}`);
+      s = await status(page);
+      assert.equal(s.error, null, `${ext}: ${s.error}`);
+      assert.ok(Math.abs(s.take.frames - 80) <= 3, `${ext}: ${s.take.frames} frames`);
+      assert.equal(s.take.motion_frames, s.take.frames, `${ext}: motion generated`);
+      console.log(`# ${ext} decoded and animated`);
+    }
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+});

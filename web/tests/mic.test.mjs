@@ -1,0 +1,43 @@
+// The microphone path with Chromium's fake microphone playing real speech: within 5 s of
+// starting, chunks are generated and the pose changes between samples.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import {
+  hasDist, dataFile, serve, launch, openPage, status, waitForStatus, maxAbsDiff,
+} from './harness.mjs';
+
+const SPEECH = 'speech/reading_short.wav';
+
+test('mic: speech drives chunks and motion', { skip: (!hasDist() && 'web/dist missing: run scripts/build-web.sh') || (!dataFile(SPEECH) && `../shared/data/${SPEECH} missing`) }, async () => {
+  const server = await serve();
+  const browser = await launch({ webgpu: true, fakeMic: dataFile(SPEECH) });
+  try {
+    const { page, errors } = await openPage(browser.context, server.url);
+    await waitForStatus(page, (s) => s.gpu_check_max_diff !== null || s.notice, 60_000, 'generator ready');
+    const t0 = Date.now();
+    await page.evaluate(() => window.gesticulate.startMic());
+    let s = await status(page);
+    assert.equal(s.mic, 'on');
+    s = await waitForStatus(page, (st) => st.chunks_generated >= 1, 5_000, 'a chunk within 5 s');
+    console.log(`# first live chunk ${Date.now() - t0} ms after startMic (${s.last_generator_ms.toFixed(1)} ms on ${s.generator})`);
+    s = await waitForStatus(page, (st) => st.chunks_generated >= 2, 6_000, 'a second chunk');
+    assert.ok(s.mic_level > 0, 'the level meter sees the speech');
+    const poses = [];
+    for (let i = 0; i < 4; i += 1) {
+      poses.push((await status(page)).pose);
+      await page.waitForTimeout(400);
+    }
+    const moved = Math.max(...poses.slice(1).map((p, i) => maxAbsDiff(p, poses[i])));
+    assert.ok(moved > 1e-4, `the pose changes while speech plays (max ${moved})`);
+    s = await status(page);
+    console.log(`# ${s.chunks_generated} chunks after ${Date.now() - t0} ms, voice-to-motion latency ${s.latency_s && s.latency_s.toFixed(2)} s, fps ${s.fps.toFixed(1)}`);
+    assert.ok(s.latency_s > 0 && s.latency_s < 6, `latency reported: ${s.latency_s}`);
+    await page.evaluate(() => window.gesticulate.stopMic());
+    s = await status(page);
+    assert.equal(s.mic, 'off');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+});

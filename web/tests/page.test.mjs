@@ -1,0 +1,63 @@
+// The page loads without console errors, finds a WebGPU adapter, draws the default avatar
+// (screenshot saved to target/web-tests/page.png), and survives a bad file and a bad avatar.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import {
+  ARTIFACTS, hasDist, serve, launch, openPage, status, waitForStatus, foregroundFraction,
+} from './harness.mjs';
+
+test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missing: run scripts/build-web.sh' }, async () => {
+  const server = await serve();
+  const browser = await launch({ webgpu: true });
+  try {
+    const { page, errors, t0 } = await openPage(browser.context, server.url, '?seed=42');
+    const first = await waitForStatus(page, (s) => s.frames_rendered >= 10, 60_000, '10 frames');
+    console.log(`# first frames after ${Date.now() - t0} ms; status: ${JSON.stringify({ ...first, pose: undefined })}`);
+    assert.equal(first.backend, 'webgpu', 'a WebGPU adapter was found');
+    assert.equal(first.seed, 42, 'the seed comes from ?seed=');
+    assert.equal(first.avatar, 'default mannequin');
+    assert.equal(first.error, null, `no error shown: ${first.error}`);
+    assert.equal(first.pose.length, 36);
+
+    // The generator's GPU path agrees with the CPU reference (checked by the page at start).
+    const checked = await waitForStatus(page, (s) => s.gpu_check_max_diff !== null || s.notice, 60_000, 'GPU check');
+    assert.equal(checked.generator, 'gpu', `generator on the GPU (notice: ${checked.notice})`);
+    assert.ok(checked.gpu_check_max_diff < 1e-3);
+
+    const png = await page.screenshot({ path: path.join(ARTIFACTS, 'page.png') });
+    // The avatar view is the canvas left of the 330-px panel; the mannequin stands in its middle.
+    const fg = await foregroundFraction(page, png, { x: 120, y: 40, w: 380, h: 460 });
+    console.log(`# avatar covers ${(100 * fg).toFixed(1)}% of the centre of the view`);
+    assert.ok(fg > 0.08, `the avatar is drawn (foreground ${fg})`);
+    assert.deepEqual(errors, [], 'no console errors while loading');
+
+    // A corrupt audio file: a readable rejection, an error in the page, and the app goes on.
+    fs.writeFileSync(path.join(ARTIFACTS, 'corrupt.wav'), Buffer.from('RIFF....WAVEfmt this is not audio'));
+    const audioError = await page.evaluate(() => window.gesticulate.loadAudio('__gen/corrupt.wav').then(() => null, (e) => e.message));
+    assert.ok(audioError && /corrupt\.wav/.test(audioError), `bad audio rejected: ${audioError}`);
+    let s = await status(page);
+    assert.ok(s.error && s.error.includes('corrupt.wav'), 'the page shows the error');
+
+    // A bad avatar: rejected with why, the default stays.
+    fs.writeFileSync(path.join(ARTIFACTS, 'broken.glb'), Buffer.from('glTF not really a binary glTF'));
+    const avatarError = await page.evaluate(() => window.gesticulate.loadAvatar('__gen/broken.glb').then(() => null, (e) => e.message));
+    assert.ok(avatarError && /broken\.glb/.test(avatarError), `bad avatar rejected: ${avatarError}`);
+    s = await status(page);
+    assert.equal(s.avatar, 'default mannequin');
+
+    // Still animating afterwards.
+    const before = s.frames_rendered;
+    await page.waitForTimeout(3000);
+    s = await status(page);
+    assert.ok(s.frames_rendered >= before + 2, 'frames keep coming after the errors');
+    const png2 = await page.screenshot({ path: path.join(ARTIFACTS, 'page-after-errors.png') });
+    assert.ok((await foregroundFraction(page, png2, { x: 120, y: 40, w: 380, h: 460 })) > 0.08, 'avatar still drawn');
+    const unexpected = errors.filter((e) => !/corrupt|broken|decode|Failed to load resource/i.test(e));
+    assert.deepEqual(unexpected, [], 'no console errors besides the expected ones');
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+});
