@@ -92,4 +92,9 @@ LVP_ICD=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 if [ -z "${VK_ICD_FILENAMES:-}" ] && [ -f "$LVP_ICD" ] && ! ls /dev/dri/renderD* >/dev/null 2>&1; then
   export VK_ICD_FILENAMES="$LVP_ICD"
 fi
+# Mesa's Vulkan loader complains on every start when there is no runtime dir (headless boxes).
+if [ -z "${XDG_RUNTIME_DIR:-}" ] || [ ! -d "$XDG_RUNTIME_DIR" ]; then
+  export XDG_RUNTIME_DIR="${TMPDIR:-/tmp}/gesticulate-runtime-$(id -u)"
+  mkdir -p -m 700 "$XDG_RUNTIME_DIR"
+fi
 say "ready"
