@@ -171,3 +171,16 @@ fn an_unskinned_mesh_follows_its_node() {
     let moved = rest[0].position.distance(up[0].position);
     assert!(moved > 0.05, "prop moved only {moved} m");
 }
+
+#[test]
+fn a_required_extension_we_cannot_read_is_named_in_the_error() {
+    let glb = edited_mannequin(|j| {
+        j.replacen(
+            "{\"asset\":",
+            "{\"extensionsUsed\":[\"KHR_draco_mesh_compression\"],\"extensionsRequired\":[\"KHR_draco_mesh_compression\"],\"asset\":",
+            1,
+        )
+    });
+    let err = avatar::load_glb(&glb).expect_err("draco is not supported");
+    assert!(err.to_string().contains("draco"), "{err}");
+}
