@@ -71,8 +71,12 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
   say "installing the trainer and its dependencies (torch is large; once)"
-  "$VENV/bin/pip" install --quiet --upgrade pip
-  "$VENV/bin/pip" install --quiet -e "trainer[dev]"
+  PIP_LOG="$VENV/pip-install.log"
+  if ! { "$VENV/bin/pip" install --upgrade pip && "$VENV/bin/pip" install -e "trainer[dev]"; } >"$PIP_LOG" 2>&1; then
+    tail -n 30 "$PIP_LOG" >&2
+    echo "setup: installing the trainer failed (full log: $PIP_LOG)" >&2
+    exit 1
+  fi
   echo "$WANT" >"$STAMP"
 fi
 
