@@ -4,7 +4,7 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
 import {
-  ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, maxAbsDiff, foregroundFraction,
+  ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, maxAbsDiff, foregroundFraction, avatarRect,
 } from './harness.mjs';
 
 const SPEECH = 'speech/arctic_a0009.wav';
@@ -30,7 +30,7 @@ test('no WebGPU: WebGL2 + CPU generator animate the avatar', { skip: (!hasDist()
     const p2 = (await status(page)).pose;
     assert.ok(maxAbsDiff(p1, p2) > 1e-4, 'the pose moves with the file');
     const png = await page.screenshot({ path: path.join(ARTIFACTS, 'fallback.png') });
-    const fg = await foregroundFraction(page, png, { x: 120, y: 40, w: 380, h: 460 });
+    const fg = await foregroundFraction(page, png, avatarRect(await status(page)));
     assert.ok(fg > 0.08, `the avatar is drawn on WebGL2 (foreground ${fg})`);
     assert.deepEqual(errors.filter((e) => !/WebGPU|webgpu/.test(e)), [], 'no console errors');
   } finally {

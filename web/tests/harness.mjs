@@ -182,6 +182,12 @@ export async function foregroundFraction(page, png, rect) {
   );
 }
 
+/// The middle of the avatar view (status().view_rect), where the figure stands.
+export function avatarRect(st) {
+  const [x, y, w, h] = st.view_rect;
+  return { x: Math.round(x + w * 0.2), y: Math.round(y + h * 0.08), w: Math.round(w * 0.6), h: Math.round(h * 0.84) };
+}
+
 export function maxAbsDiff(a, b) {
   let m = 0;
   for (let i = 0; i < Math.min(a.length, b.length); i += 1) m = Math.max(m, Math.abs(a[i] - b[i]));

@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  ARTIFACTS, hasDist, serve, launch, openPage, status, waitForStatus, foregroundFraction,
+  ARTIFACTS, hasDist, serve, launch, openPage, status, waitForStatus, foregroundFraction, avatarRect,
 } from './harness.mjs';
 
 test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missing: run scripts/build-web.sh' }, async () => {
@@ -28,7 +28,7 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
 
     const png = await page.screenshot({ path: path.join(ARTIFACTS, 'page.png') });
     // The avatar view is the canvas left of the 330-px panel; the mannequin stands in its middle.
-    const fg = await foregroundFraction(page, png, { x: 120, y: 40, w: 380, h: 460 });
+    const fg = await foregroundFraction(page, png, avatarRect(await status(page)));
     console.log(`# avatar covers ${(100 * fg).toFixed(1)}% of the centre of the view`);
     assert.ok(fg > 0.08, `the avatar is drawn (foreground ${fg})`);
     assert.deepEqual(errors, [], 'no console errors while loading');
@@ -53,7 +53,7 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
     s = await status(page);
     assert.ok(s.frames_rendered >= before + 2, 'frames keep coming after the errors');
     const png2 = await page.screenshot({ path: path.join(ARTIFACTS, 'page-after-errors.png') });
-    assert.ok((await foregroundFraction(page, png2, { x: 120, y: 40, w: 380, h: 460 })) > 0.08, 'avatar still drawn');
+    assert.ok((await foregroundFraction(page, png2, avatarRect(await status(page)))) > 0.08, 'avatar still drawn');
     const unexpected = errors.filter((e) => !/corrupt|broken|decode|Failed to load resource/i.test(e));
     assert.deepEqual(unexpected, [], 'no console errors besides the expected ones');
   } finally {

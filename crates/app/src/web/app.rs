@@ -26,6 +26,8 @@ const GPU_MAX_BATCH: usize = 4;
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
 /// Frames of frame-time history for the fps readout.
 const FRAME_HISTORY: usize = 120;
+/// Width of the control panel, CSS pixels.
+const PANEL_WIDTH: f32 = 330.0;
 /// Below this mean power (dB) with hardly any voicing, live input counts as silence.
 const SILENCE_POWER_DB: f32 = -50.0;
 
@@ -516,7 +518,7 @@ impl App {
         egui::Grid::new("readouts").num_columns(2).show(ui, |ui| {
             let mut row = |k: &str, v: String| {
                 ui.label(k);
-                ui.monospace(v);
+                ui.add(egui::Label::new(egui::RichText::new(v).monospace()).wrap());
                 ui.end_row();
             };
             row("backend", s.backend.clone());
@@ -616,12 +618,14 @@ impl eframe::App for App {
         self.shared.borrow_mut().pose = pose_vector(&rotations);
 
         egui::Panel::right("controls")
-            .default_size(330.0)
+            .exact_size(PANEL_WIDTH)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
             });
         egui::CentralPanel::default().show(ui, |ui| {
             let rect = ui.available_rect_before_wrap();
+            self.shared.borrow_mut().view_rect =
+                [rect.left(), rect.top(), rect.width(), rect.height()];
             let ppp = ctx.pixels_per_point();
             let (w, h) = (
                 (rect.width() * ppp).round() as u32,

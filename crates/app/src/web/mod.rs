@@ -108,6 +108,7 @@ pub fn status() -> Result<String, JsValue> {
         "backend": s.backend,
         "adapter": s.adapter,
         "render_scale": s.render_scale,
+        "view_rect": s.view_rect,
         "gpu_skinning": s.gpu_skinning,
         "generator": match s.generator_kind {
             state::GeneratorKind::Gpu => "gpu",

@@ -97,6 +97,8 @@ pub struct State {
     pub adapter: String,
     /// Avatar texture resolution relative to the view (below 1 on software renderers).
     pub render_scale: f32,
+    /// Where the avatar view is on the canvas: x, y, width, height in CSS pixels.
+    pub view_rect: [f32; 4],
     /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
     pub gpu_skinning: bool,
     pub generator_kind: GeneratorKind,
@@ -147,6 +149,7 @@ impl State {
             backend: "starting".to_string(),
             adapter: String::new(),
             render_scale: 1.0,
+            view_rect: [0.0; 4],
             gpu_skinning: false,
             generator_kind: GeneratorKind::Cpu,
             notice: None,
