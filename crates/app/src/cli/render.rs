@@ -13,9 +13,10 @@ use gesture_model::bvh;
 /// Render the avatar to PNG: a named pose, or a BVH clip as frames, one moment or a contact
 /// sheet.
 ///
-/// Motion comes from a BVH file of any skeleton (the model's 12 joints are found by name, e.g.
-/// Takeuchi, CMU or Mixamo names) and is slerped between its frames. With no INPUT the
-/// `--pose` is drawn. The avatar is the bundled mannequin unless `--avatar` names a skinned
+/// Motion comes from a WAV file (speech: the generator makes gestures for it with `--seed`, as
+/// `gesticulate synth` does) or a BVH file of any skeleton (the model's 12 joints are found by
+/// name, e.g. Takeuchi, CMU or Mixamo names), and is slerped between its frames. With no INPUT
+/// the `--pose` is drawn. The avatar is the bundled mannequin unless `--avatar` names a skinned
 /// glTF file; its bones are found by name (Mixamo, Quaternius, GENEA, VRM, Unreal), or by a
 /// `--mapping` file of `ModelJoint = bone name` lines.
 ///
@@ -23,8 +24,14 @@ use gesture_model::bvh;
 /// a folder of frames `frame_00000.png`, ... at `--fps`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// A BVH motion file. Without it, `--pose` is rendered.
+    /// Speech (`.wav`) to gesture to, or a BVH motion file. Without it, `--pose` is rendered.
     pub input: Option<PathBuf>,
+    /// Noise seed for speech input: each seed is a different, equally plausible gesture.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Model manifest for speech input; default: the bundled model.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Named pose drawn when there is no INPUT: rest, arms-up or gesture.
     #[arg(long, default_value = "rest")]
     pub pose: String,
@@ -125,6 +132,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         bail!("--fps must be a positive number, not {}", args.fps);
     }
     let clip = match &args.input {
+        Some(path) if is_wav(path) => Some(speech_clip(path, args)?),
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
@@ -211,6 +219,43 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
 }
 
+fn is_wav(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("wav"))
+}
+
+/// Gestures for speech: the generator's motion for `path` with `--seed` (smoothed like
+/// `gesticulate synth`'s default).
+fn speech_clip(path: &Path, args: &RenderArgs) -> Result<Clip> {
+    use gesture_model::synth::{synthesize, Smoothing};
+    let model = super::synth::load_model(args.model.as_deref())?;
+    let features = super::synth::wav_features(path)?;
+    let (mut generator, backend) = super::synth::generator(&model, false, 1);
+    let smoothing = Smoothing::ZeroPhase {
+        cutoff_hz: gesture_model::filter::DEFAULT_CUTOFF_HZ,
+    };
+    let mut motions = synthesize(
+        &model.manifest,
+        generator.as_mut(),
+        &features,
+        &[args.seed],
+        smoothing,
+    )
+    .context("generating motion")?;
+    let frames = motions.pop().unwrap_or_default();
+    eprintln!(
+        "gesticulate: {} frames of motion for {} (seed {}) on the {backend}",
+        frames.len(),
+        path.display(),
+        args.seed
+    );
+    Ok(Clip {
+        frames,
+        fps: gesture_model::MOTION_FPS as f32,
+    })
+}
+
 fn sheet(out: &Path, frames: &[Image], columns: usize) -> Result<()> {
     let image = Image::contact_sheet(frames, columns).context("no frames for the contact sheet")?;
     write_png(out, &image)
@@ -232,6 +277,8 @@ mod tests {
     fn args(input: Option<PathBuf>, out: PathBuf) -> RenderArgs {
         RenderArgs {
             input,
+            seed: 0,
+            model: None,
             pose: "arms-up".to_string(),
             avatar: None,
             mapping: None,
@@ -298,6 +345,36 @@ mod tests {
         let mut bad = args(None, dir.join("x.png"));
         bad.pose = "cartwheel".to_string();
         assert!(run(&bad).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Speech input runs the generator: different seeds give different pictures.
+    #[test]
+    fn renders_speech_with_a_seed() {
+        let wav = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/data/speech/arctic_a0009.wav");
+        if !wav.is_file() {
+            eprintln!("skipping: shared test asset speech/arctic_a0009.wav is absent");
+            return;
+        }
+        if let Err(error) = headless::device() {
+            eprintln!("skipping: {error}");
+            return;
+        }
+        let dir =
+            std::env::temp_dir().join(format!("gesticulate-render-wav-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let mut pictures = Vec::new();
+        for seed in [1, 2] {
+            let out = dir.join(format!("seed{seed}.png"));
+            let mut a = args(Some(wav.clone()), out.clone());
+            a.seed = seed;
+            a.time = Some(1.5);
+            run(&a).unwrap_or_else(|e| panic!("{e:#}"));
+            pictures.push(std::fs::read(&out).unwrap_or_default());
+        }
+        assert!(!pictures[0].is_empty());
+        assert_ne!(pictures[0], pictures[1], "two seeds drew the same gesture");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
