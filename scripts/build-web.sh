@@ -28,7 +28,8 @@ rm -rf "$DIST"
 mkdir -p "$DIST/pkg" "$DIST/js" "$DIST/model" "$DIST/avatar"
 
 say "wasm-bindgen --target web"
-wasm-bindgen --target web --no-typescript --out-dir "$DIST/pkg" "$WASM"
+wasm-bindgen --target web --no-typescript --remove-name-section --remove-producers-section \
+  --out-dir "$DIST/pkg" "$WASM"
 
 # Old binaryen (Debian 12 ships 108) rewrites wasm-bindgen's externref table so that the page
 # fails with "WebAssembly.Table.set(): Argument 1 is invalid for table"; only newer ones run.
