@@ -30,9 +30,10 @@ trainer/.venv/bin/ruff check trainer
 trainer/.venv/bin/ruff format --check trainer
 
 step "trainer: pytest"
-# The trainer gets its audio features from the Rust program; the tests above built it.
-cargo build --locked -p gesticulate
+# The trainer gets its audio features from the Rust program; `cargo test` above built it (a
+# separate `cargo build -p gesticulate` would resolve features differently and rebuild wgpu).
 export GESTICULATE_BIN="$ROOT/target/debug/gesticulate"
+[ -x "$GESTICULATE_BIN" ] || cargo build --locked -p gesticulate
 (cd trainer && .venv/bin/python -m pytest -q)
 
 step "web: wasm32 clippy, build the site, browser tests (headless Chromium)"
