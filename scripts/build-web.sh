@@ -31,8 +31,9 @@ say "wasm-bindgen --target web"
 wasm-bindgen --target web --no-typescript --remove-name-section --remove-producers-section \
   --out-dir "$DIST/pkg" "$WASM"
 
-# Old binaryen (Debian 12 ships 108) rewrites wasm-bindgen's externref table so that the page
-# fails with "WebAssembly.Table.set(): Argument 1 is invalid for table"; only newer ones run.
+# Debian 12's binaryen 108 rewrites wasm-bindgen's externref table so that the page fails with
+# "WebAssembly.Table.set(): Argument 1 is invalid for table"; the pass runs only with a newer
+# binaryen (>= 117 assumed; not tried here).
 WASM_OPT_VERSION="$(wasm-opt --version 2>/dev/null | awk '{print $3}' || true)"
 if [ -n "$WASM_OPT_VERSION" ] && [ "${WASM_OPT_VERSION%%.*}" -lt 117 ] 2>/dev/null; then
   say "wasm-opt $WASM_OPT_VERSION is too old for wasm-bindgen's output (needs >= 117); skipping it"

@@ -25,6 +25,7 @@ async function main() {
     setSeed: (n) => wasm.setSeed(n),
     loadAudio: (url) => wasm.loadAudio(url),
     loadAvatar: (url) => wasm.loadAvatar(url),
+    resetAvatar: () => wasm.resetAvatar(),
     startMic: () => wasm.startMic(),
     stopMic: async () => wasm.stopMic(),
     poseAt: async (t) => Array.from(wasm.poseAt(t)),

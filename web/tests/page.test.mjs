@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  ARTIFACTS, hasDist, serve, launch, openPage, status, waitForStatus, foregroundFraction, avatarRect,
+  ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, foregroundFraction, avatarRect,
 } from './harness.mjs';
 
 test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missing: run scripts/build-web.sh' }, async () => {
@@ -54,6 +54,30 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
     assert.ok(avatarError && /broken\.glb/.test(avatarError), `bad avatar rejected: ${avatarError}`);
     s = await status(page);
     assert.equal(s.avatar, 'default mannequin');
+
+    // A real third-party avatar, dropped onto the page: retargeted and drawn; then back to
+    // the default with one call.
+    const other = dataFile('avatars/quaternius_male_suit.glb');
+    if (other) {
+      await page.evaluate(async (url) => {
+        const bytes = await (await fetch(url)).arrayBuffer();
+        const dt = new DataTransfer();
+        dt.items.add(new File([bytes], 'quaternius_male_suit.glb', { type: 'model/gltf-binary' }));
+        const canvas = document.getElementById('gesticulate-canvas');
+        canvas.dispatchEvent(new DragEvent('dragover', { dataTransfer: dt, bubbles: true, cancelable: true }));
+        canvas.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+      }, '__data/avatars/quaternius_male_suit.glb');
+      s = await waitForStatus(page, (st) => st.avatar === 'quaternius_male_suit.glb' || (st.error || '').includes('quaternius'), 60_000, 'the dropped avatar');
+      assert.equal(s.error, null, `dropped avatar loads: ${s.error}`);
+      const png3 = await page.screenshot({ path: path.join(ARTIFACTS, 'page-dropped-avatar.png') });
+      const fg3 = await foregroundFraction(page, png3, avatarRect(s));
+      assert.ok(fg3 > 0.05, `the dropped avatar is drawn (foreground ${fg3})`);
+      await page.evaluate(() => window.gesticulate.resetAvatar());
+      s = await status(page);
+      assert.equal(s.avatar, 'default mannequin');
+    } else {
+      console.log('# ../shared/data/avatars/quaternius_male_suit.glb missing: avatar drop not tested');
+    }
 
     // Still animating afterwards.
     const before = s.frames_rendered;

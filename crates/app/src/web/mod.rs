@@ -181,6 +181,25 @@ pub async fn load_avatar(url: String) -> Result<(), JsValue> {
     }
 }
 
+/// `window.gesticulate.resetAvatar()`: back to the default mannequin.
+#[wasm_bindgen(js_name = resetAvatar)]
+pub async fn reset_avatar() -> Result<(), JsValue> {
+    let shared = shared()?;
+    {
+        let mut s = shared.borrow_mut();
+        let bytes = s.default_avatar.clone();
+        s.avatar_outcome = None;
+        s.avatar_request = Some((bytes, "default mannequin".to_string()));
+    }
+    loop {
+        let outcome = shared.borrow_mut().avatar_outcome.take();
+        if let Some(outcome) = outcome {
+            return outcome.map_err(js_err);
+        }
+        worker::sleep_ms(20).await;
+    }
+}
+
 /// `window.gesticulate.startMic()`.
 #[wasm_bindgen(js_name = startMic)]
 pub async fn start_mic() -> Result<(), JsValue> {
