@@ -119,8 +119,8 @@ impl Body {
         let hand = smin(smin(palm, fingers, 0.9), thumb, 0.7);
         // The cones meet with nearly equal radii at the elbow and wrist; a small blend radius
         // keeps the smooth minimum from swelling them into rings.
-        let arm = smin(smin(deltoid, upper, 1.5), fore, 0.4);
-        smin(arm, hand, 0.5)
+        let arm = smin(smin(deltoid, upper, 1.5), fore, 0.5);
+        smin(arm, hand, 0.9)
     }
 
     /// Signed distance (cm, negative inside) of the whole figure.
