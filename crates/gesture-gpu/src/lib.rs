@@ -282,7 +282,67 @@ impl GpuGenerator {
         batch: &[ChunkInput],
         stage_limit: usize,
     ) -> Result<Vec<Vec<f32>>, GpuError> {
+        let bytes = self.submit_stages(batch, stage_limit)?;
+        let slice = self.staging.slice(..bytes);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            let _ = tx.send(result);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let outputs = {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
+            self.decode(&view)
+        };
+        self.staging.unmap();
+        Ok(outputs)
+    }
+
+    /// Uploads a batch (at most [`GpuGenerator::max_batch`] chunks) and submits its dispatches
+    /// and the copy into [`GpuGenerator::readback_buffer`], without waiting. Returns the number
+    /// of bytes to map there; pass the mapped bytes to [`GpuGenerator::decode`]. For callers
+    /// that must map asynchronously (the browser); [`GpuGenerator::run`] does all of it.
+    pub fn submit(&mut self, batch: &[ChunkInput]) -> Result<u64, GpuError> {
+        self.submit_stages(batch, self.stages.len())
+    }
+
+    /// The buffer that holds the poses of the last submitted batch (`MAP_READ`).
+    pub fn readback_buffer(&self) -> &wgpu::Buffer {
+        &self.staging
+    }
+
+    /// Per-chunk outputs (`frames x 36` each) from the mapped bytes of the read-back buffer.
+    pub fn decode(&self, bytes: &[u8]) -> Vec<Vec<f32>> {
+        let per_chunk = self.arch.chunk_frames * self.arch.pose_dim;
+        bytes
+            .chunks_exact(per_chunk * 4)
+            .map(|chunk| {
+                chunk
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn submit_stages(&mut self, batch: &[ChunkInput], stage_limit: usize) -> Result<u64, GpuError> {
         let a = self.arch;
+        if batch.len() > self.max_batch {
+            return Err(GpuError::Model(ModelError::input(
+                "batch",
+                format!(
+                    "has {} chunks, this generator takes {}",
+                    batch.len(),
+                    self.max_batch
+                ),
+            )));
+        }
         for input in batch {
             check_input(&a, input)?;
         }
@@ -322,33 +382,10 @@ impl GpuGenerator {
                 pass.dispatch_workgroups(stage.x, y, 1);
             }
         }
-        let floats = n * a.chunk_frames * a.pose_dim;
-        let bytes = (floats * 4) as u64;
+        let bytes = (n * a.chunk_frames * a.pose_dim * 4) as u64;
         encoder.copy_buffer_to_buffer(&self.poses, 0, &self.staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
-
-        let slice = self.staging.slice(..bytes);
-        let (tx, rx) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = tx.send(result);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let values: Vec<f32> = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| GpuError::Readback(e.to_string()))?;
-            bytemuck::cast_slice(&view).to_vec()
-        };
-        self.staging.unmap();
-        Ok(values
-            .chunks(a.chunk_frames * a.pose_dim)
-            .map(<[f32]>::to_vec)
-            .collect())
+        Ok(bytes)
     }
 }
 

@@ -143,6 +143,29 @@ fn batch_items_do_not_interfere_and_repeat_exactly() {
 }
 
 #[test]
+fn submit_and_decode_give_what_run_gives() {
+    let Some(gpu) = device() else { return };
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 3).expect("supported");
+    let inputs = inputs(&model, 3);
+    let want = generator.run(&inputs).expect("runs");
+    let bytes = generator.submit(&inputs).expect("submits");
+    let buffer = generator.readback_buffer().clone();
+    let slice = buffer.slice(..bytes);
+    slice.map_async(wgpu::MapMode::Read, |r| r.expect("maps"));
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .expect("polls");
+    let got = generator.decode(&slice.get_mapped_range().expect("mapped"));
+    buffer.unmap();
+    assert_eq!(got, want);
+    let mut too_many = inputs.clone();
+    too_many.push(inputs[0].clone());
+    assert!(generator.submit(&too_many).is_err(), "more than max_batch");
+}
+
+#[test]
 fn bad_input_is_an_error() {
     let Some(gpu) = device() else { return };
     let model = Model::load(&data("tiny.json")).expect("tiny model");
