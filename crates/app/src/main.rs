@@ -23,7 +23,7 @@ enum Command {
     Features(cli::features::FeaturesArgs),
     /// Generate gestures (motion as CSV, JSON or BVH) for a WAV file.
     Synth(cli::synth::SynthArgs),
-    /// Render the avatar in a pose or a BVH clip to PNG (headless).
+    /// Render the avatar (a pose, a BVH clip or gestures for speech) to PNG, headless.
     Render(cli::render::RenderArgs),
     /// Measure the speed of parts of the pipeline against baselines.
     #[command(subcommand)]
