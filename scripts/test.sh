@@ -20,6 +20,8 @@ step "clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 step "cargo test (workspace)"
+# setup.sh installed lavapipe, so a missing GPU adapter is a failure here, not a skip.
+export GESTICULATE_REQUIRE_GPU="${GESTICULATE_REQUIRE_GPU:-1}"
 cargo test --workspace --locked
 
 step "wasm32 build"
