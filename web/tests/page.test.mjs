@@ -25,9 +25,10 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
     // Where the kernels disagree (a driver or a kernel bug), the page must notice, say so
     // and fall back to the CPU generator rather than animate garbage.
     const checked = await waitForStatus(page, (s) => s.gpu_check_max_diff !== null || s.notice, 60_000, 'GPU check');
-    console.log(`# GPU generator vs CPU reference in the page: max diff ${checked.gpu_check_max_diff}; using ${checked.generator}`);
+    console.log(`# GPU generator vs CPU reference in the page: max diff ${checked.gpu_check_max_diff}, ${checked.check_gpu_ms?.toFixed(1)} ms vs ${checked.check_cpu_ms?.toFixed(1)} ms a chunk; using ${checked.generator}`);
     if (checked.gpu_check_max_diff !== null && checked.gpu_check_max_diff < 1e-3) {
-      assert.equal(checked.generator, 'gpu');
+      // Correct; the page runs it unless the CPU is much faster here (and then says so).
+      if (checked.generator === 'cpu') assert.match(checked.notice, /slower here/);
     } else {
       console.log(`# WARNING: the WGSL generator disagrees with the CPU reference here: ${checked.notice}`);
       assert.equal(checked.generator, 'cpu');

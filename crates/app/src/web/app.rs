@@ -562,8 +562,14 @@ async fn self_check(shared: &Shared, mut generators: Generators) -> Generators {
     let Some(inputs) = synthesis.next_inputs() else {
         return generators;
     };
+    // The first GPU run includes pipeline compilation; the second one is timed.
+    let _ = gpu.run(&inputs).await;
+    let t0 = now_ms();
     let gpu_out = gpu.run(&inputs).await;
+    let gpu_ms = now_ms() - t0;
+    let t0 = now_ms();
     let cpu_out = gesture_model::ChunkGenerator::generate(&mut generators.cpu, &inputs);
+    let cpu_ms = now_ms() - t0;
     let verdict = match (gpu_out, cpu_out) {
         (Ok(g), Ok(c)) => {
             let diff = g
@@ -578,8 +584,23 @@ async fn self_check(shared: &Shared, mut generators: Generators) -> Generators {
         (_, Err(e)) => Err(e.to_string()),
     };
     let mut s = shared.borrow_mut();
+    s.check_ms = Some((gpu_ms, cpu_ms));
+    let forced = url_param("generator");
     match verdict {
-        Ok(diff) if diff < 1e-3 => s.gpu_check_max_diff = Some(diff),
+        Ok(diff) if diff < 1e-3 => {
+            s.gpu_check_max_diff = Some(diff);
+            // On software adapters (SwiftShader) the CPU reference in wasm can be many times
+            // faster than the kernels; live latency matters more than where the maths runs.
+            // `?generator=gpu` / `?generator=cpu` overrides the choice.
+            let slower = gpu_ms > 1.5 * cpu_ms;
+            if forced.as_deref() == Some("cpu") || (slower && forced.as_deref() != Some("gpu")) {
+                s.notice = Some(format!(
+                    "The GPU generator is correct but slower here ({gpu_ms:.0} ms vs \
+                     {cpu_ms:.0} ms a chunk on the CPU): using the CPU generator."
+                ));
+                generators.gpu = None;
+            }
+        }
         Ok(diff) => {
             s.gpu_check_max_diff = Some(diff);
             s.notice = Some(format!(

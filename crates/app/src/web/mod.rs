@@ -115,6 +115,8 @@ pub fn status() -> Result<String, JsValue> {
             state::GeneratorKind::Cpu => "cpu",
         },
         "gpu_check_max_diff": s.gpu_check_max_diff,
+        "check_gpu_ms": s.check_ms.map(|c| c.0),
+        "check_cpu_ms": s.check_ms.map(|c| c.1),
         "notice": s.notice,
         "error": s.error,
         "mic": s.mic.label(),

@@ -138,6 +138,8 @@ pub struct State {
     pub mic_session: u64,
     /// Largest |GPU - CPU| difference of the start-up check of the GPU generator.
     pub gpu_check_max_diff: Option<f32>,
+    /// Milliseconds for one chunk at the start-up check: (GPU, CPU).
+    pub check_ms: Option<(f64, f64)>,
     /// Text of the file being loaded or the last load's outcome.
     pub loads: u64,
 }
@@ -177,6 +179,7 @@ impl State {
             mic_handle: None,
             mic_session: 0,
             gpu_check_max_diff: None,
+            check_ms: None,
             loads: 0,
         }
     }
