@@ -56,6 +56,13 @@ pub struct FrameAnalyzer {
     min_lag: usize,
     max_lag: usize,
     half_period: usize,
+    /// Intensity below which the unvoiced state wins the path search whatever the candidates.
+    ///
+    /// A voiced candidate scores at most 1 (strength <= 1, octave cost >= 0) and, against an
+    /// unvoiced state in the same place, saves at most two voiced/unvoiced transitions. The
+    /// unvoiced score `vt + 2 - intensity (1 + vt) / st` reaches `1 + 2 vuc` below
+    /// `st (1 + vt - 2 vuc) / (1 + vt)`, so such frames need no autocorrelation at all.
+    certainly_unvoiced_below: f32,
     forward: Arc<dyn RealToComplex<f32>>,
     inverse: Arc<dyn ComplexToReal<f32>>,
     buf: Vec<f32>,
@@ -100,6 +107,10 @@ impl FrameAnalyzer {
             min_lag,
             max_lag,
             half_period: (fs / config.pitch_floor_hz / 2.0) as usize + 1,
+            certainly_unvoiced_below: (config.silence_threshold
+                * (1.0 + config.voicing_threshold - 2.0 * config.voiced_unvoiced_cost)
+                / (1.0 + config.voicing_threshold))
+                .max(0.0),
             buf: forward.make_input_vec(),
             spectrum: forward.make_output_vec(),
             acf: inverse.make_output_vec(),
@@ -155,8 +166,9 @@ impl FrameAnalyzer {
             0.0
         };
         let mut out = FrameCandidates::empty(power_db, intensity);
-        // Absolute silence is always unvoiced.
-        if local_peak <= 0.0 || !self.autocorrelate() {
+        // Absolute silence is always unvoiced, and so is a frame too quiet for any voiced
+        // candidate to win the path search (see `certainly_unvoiced_below`): skip its FFTs.
+        if local_peak <= 0.0 || intensity < self.certainly_unvoiced_below || !self.autocorrelate() {
             return out;
         }
         let zero = self.acf[0];
