@@ -8,7 +8,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync, spawnSync } from 'node:child_process';
 import {
-  ROOT, ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, maxAbsDiff,
+  ROOT, ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, maxAbsDiff,
 } from './harness.mjs';
 
 const SPEECH = 'speech/arctic_a0007.wav';
@@ -121,6 +121,27 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
       console.log(`# ${ext} decoded and animated`);
     }
     assert.deepEqual(errors, [], 'no console errors');
+
+    // The same take with the generator forced onto the GPU (WGSL kernels through gesture-gpu)
+    // and forced onto the CPU: the same motion, frame for frame.
+    const byBackend = {};
+    for (const generator of ['gpu', 'cpu']) {
+      const other = await browser.context.newPage();
+      await other.goto(`${server.url}?seed=5&generator=${generator}`);
+      await other.waitForFunction(() => window.gesticulate && window.gesticulate.status, null, { timeout: 60_000 });
+      const st = await waitForStatus(other, (x) => x.gpu_check_max_diff !== null || x.notice, 60_000, 'generator check');
+      await other.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+      byBackend[generator] = { poses: await posesAt(other, TIMES_S), used: (await status(other)).generator, st };
+      await other.close();
+    }
+    if (byBackend.gpu.used === 'gpu') {
+      const d = Math.max(...TIMES_S.map((_, i) => maxAbsDiff(byBackend.gpu.poses[i], byBackend.cpu.poses[i])));
+      console.log(`# GPU vs CPU generator, same seed, whole take: max pose difference ${d}`);
+      assert.ok(d < 1e-4, `GPU and CPU motion agree (${d})`);
+      assert.ok(maxAbsDiff(byBackend.cpu.poses[0], a[0]) < 1e-4, 'and match the first page');
+    } else {
+      console.log(`# GPU generator not usable here (${byBackend.gpu.st.notice}): GPU/CPU take comparison skipped`);
+    }
   } finally {
     await browser.close();
     await server.close();
