@@ -26,6 +26,8 @@ const GPU_MAX_BATCH: usize = 4;
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
 /// Frames of frame-time history for the fps readout.
 const FRAME_HISTORY: usize = 120;
+/// Largest seed on the slider (any seed works through `?seed=` and the API).
+const MAX_UI_SEED: u64 = 9999;
 /// Width of the control panel, CSS pixels.
 const PANEL_WIDTH: f32 = 330.0;
 /// Below this mean power (dB) with hardly any voicing, live input counts as silence.
@@ -369,13 +371,13 @@ impl App {
         // Seed.
         ui.horizontal(|ui| {
             ui.label("Seed");
-            let response = ui.add(egui::DragValue::new(&mut self.seed_edit).range(0..=999_999));
+            let response = ui.add(egui::Slider::new(&mut self.seed_edit, 0..=MAX_UI_SEED));
             let mut chosen = None;
             if response.changed() {
                 chosen = Some(self.seed_edit);
             }
             if ui.button("Resample").clicked() {
-                let seed = (js_sys::Math::random() * 1_000_000.0) as u64;
+                let seed = (js_sys::Math::random() * (MAX_UI_SEED + 1) as f64) as u64;
                 self.seed_edit = seed;
                 chosen = Some(seed);
             }
