@@ -41,3 +41,24 @@ test('mic: speech drives chunks and motion', { skip: (!hasDist() && 'web/dist mi
     await server.close();
   }
 });
+
+test('mic: no microphone gives a readable message and the page goes on', { skip: !hasDist() && 'web/dist missing: run scripts/build-web.sh' }, async () => {
+  const server = await serve();
+  const browser = await launch({ webgpu: false }); // no fake device: there is no microphone
+  try {
+    const { page, errors } = await openPage(browser.context, server.url);
+    const message = await page.evaluate(() => window.gesticulate.startMic().then(() => null, (e) => e.message));
+    assert.ok(message && /microphone/i.test(message), `startMic rejects with a reason: ${message}`);
+    let s = await status(page);
+    assert.equal(s.mic, 'denied');
+    assert.ok(s.error && /microphone/i.test(s.error), 'the page shows it');
+    const before = s.frames_rendered;
+    await page.waitForTimeout(1500);
+    s = await status(page);
+    assert.ok(s.frames_rendered > before, 'still animating');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+});
