@@ -1,32 +1,9 @@
 //! `gesticulate features` end to end: CSV layout, rates, stdout, and errors on bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn gesticulate(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gesticulate"))
-        .args(args)
-        .output()
-        .expect("the gesticulate binary runs")
-}
-
-fn speech(name: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/speech")
-        .join(name);
-    if path.is_file() {
-        Some(path)
-    } else {
-        eprintln!("skipping: shared test asset speech/{name} is absent");
-        None
-    }
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gesticulate-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+mod support;
+use support::{gesticulate, speech, temp_dir};
 
 #[test]
 fn ten_ms_rows_with_empty_f0_when_unvoiced() {
@@ -77,7 +54,7 @@ fn model_rate_rows_go_to_a_file() {
     let Some(wav) = speech("arctic_a0007.wav") else {
         return;
     };
-    let dir = temp_dir("model");
+    let dir = temp_dir("cli", "model");
     let csv = dir.join("features.csv");
     let out = gesticulate(&[
         "features",
@@ -111,7 +88,7 @@ fn model_rate_rows_go_to_a_file() {
 
 #[test]
 fn bad_input_fails_with_a_message_and_leaves_no_output() {
-    let dir = temp_dir("bad");
+    let dir = temp_dir("cli", "bad");
     let not_wav = dir.join("notes.wav");
     std::fs::write(&not_wav, "definitely not audio").expect("write");
     let csv = dir.join("out.csv");
@@ -159,7 +136,7 @@ fn writing_to_a_named_pipe_streams_into_it_and_leaves_it_in_place() {
     let Some(wav) = speech("arctic_a0009.wav") else {
         return;
     };
-    let dir = temp_dir("fifo");
+    let dir = temp_dir("cli", "fifo");
     let fifo = dir.join("features.pipe");
     let made = Command::new("mkfifo").arg(&fifo).status();
     if !made.is_ok_and(|s| s.success()) {

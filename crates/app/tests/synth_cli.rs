@@ -1,32 +1,9 @@
 //! `gesticulate synth` end to end: formats, seeds, GPU against CPU, models and errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn gesticulate(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gesticulate"))
-        .args(args)
-        .output()
-        .expect("the gesticulate binary runs")
-}
-
-fn speech(name: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/speech")
-        .join(name);
-    if path.is_file() {
-        Some(path)
-    } else {
-        eprintln!("skipping: shared test asset speech/{name} is absent");
-        None
-    }
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gesticulate-synth-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+mod support;
+use support::{gesticulate, speech, temp_dir};
 
 fn synth(wav: &Path, out: &Path, extra: &[&str]) -> String {
     let mut args = vec![
@@ -60,7 +37,7 @@ fn csv_has_a_row_per_model_frame_and_seeds_reproduce() {
     let Some(wav) = speech("arctic_a0009.wav") else {
         return;
     };
-    let dir = temp_dir("csv");
+    let dir = temp_dir("synth", "csv");
     let (a, b, c) = (dir.join("a.csv"), dir.join("b.csv"), dir.join("c.csv"));
     synth(&wav, &a, &["--seed", "7", "--cpu"]);
     synth(&wav, &b, &["--seed", "7", "--cpu"]);
@@ -89,7 +66,7 @@ fn gpu_and_cpu_give_the_same_motion() {
     let Some(wav) = speech("arctic_a0007.wav") else {
         return;
     };
-    let dir = temp_dir("gpu");
+    let dir = temp_dir("synth", "gpu");
     let (gpu, cpu) = (dir.join("gpu.csv"), dir.join("cpu.csv"));
     let log = synth(&wav, &gpu, &["--seed", "3"]);
     synth(&wav, &cpu, &["--seed", "3", "--cpu"]);
@@ -112,7 +89,7 @@ fn json_output_and_an_explicit_model() {
     let Some(wav) = speech("arctic_a0009.wav") else {
         return;
     };
-    let dir = temp_dir("json");
+    let dir = temp_dir("synth", "json");
     let out = dir.join("m.json");
     let tiny = Path::new(env!("CARGO_MANIFEST_DIR")).join("../gesture-model/tests/data/tiny.json");
     synth(
@@ -142,7 +119,7 @@ fn bvh_output_reads_back_as_the_same_motion() {
     let Some(wav) = speech("arctic_a0009.wav") else {
         return;
     };
-    let dir = temp_dir("bvh");
+    let dir = temp_dir("synth", "bvh");
     let (bvh, csv) = (dir.join("m.bvh"), dir.join("m.csv"));
     synth(&wav, &bvh, &["--seed", "5", "--cpu"]);
     synth(&wav, &csv, &["--seed", "5", "--cpu"]);
@@ -165,7 +142,7 @@ fn bvh_output_reads_back_as_the_same_motion() {
 
 #[test]
 fn bad_arguments_are_errors() {
-    let dir = temp_dir("errors");
+    let dir = temp_dir("synth", "errors");
     let out = dir.join("x.txt");
     let result = gesticulate(&[
         "synth",
