@@ -1,3 +1,4 @@
+// prelude: generator_common.wgsl
 // Generator, dispatch 1 of 8: the GRU-1 input frames x0 = [audio MLP, noise MLP, seed pose].
 //
 // Design of the whole generator (DESIGN.md 5; see crates/gesture-gpu/src/lib.rs): 8 dispatches
@@ -13,48 +14,11 @@
 // workgroup memory, one barrier, then every invocation computes elements of x0 from them
 // (vec4 rows). The noise MLP is recomputed per frame: cheaper than another dispatch.
 
-struct Dims {
-    batch: u32,
-    frames: u32,
-    audio_dim: u32,
-    noise_dim: u32,
-    audio_hidden: u32,
-    audio_out: u32,
-    noise_hidden: u32,
-    noise_out: u32,
-    pose_dim: u32,
-    gru_in: u32,
-    hidden: u32,
-    out_hidden: u32,
-    a1_w: u32,
-    a1_b: u32,
-    a2_w: u32,
-    a2_b: u32,
-    n1_w: u32,
-    n1_b: u32,
-    n2_w: u32,
-    n2_b: u32,
-    o1_w: u32,
-    o1_b: u32,
-    o2_w: u32,
-    o2_b: u32,
-    in_audio: u32,
-    in_z: u32,
-    in_seed: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> inputs: array<f32>;
 @group(0) @binding(3) var<storage, read_write> x0: array<f32>;
 
 // Hidden layers: audio in quads 0 .. audio_hidden / 4, noise after it (at most 256 + 256).
 var<workgroup> hidden: array<vec4<f32>, 128>;
-
-fn w(i: u32) -> f32 {
-    return weights[i >> 2u][i & 3u];
-}
 
 fn leaky(x: f32) -> f32 {
     return select(0.2 * x, x, x >= 0.0);

@@ -1,49 +1,13 @@
+// prelude: generator_common.wgsl
 // Generator, dispatch 8 of 8: the output MLP, 256 -> 128 (LeakyReLU 0.2) -> 36, per frame.
 //
 // One workgroup per (frame, chunk): invocation i computes hidden unit i (vec4 loads of the
 // normalised GRU-2 output), one barrier, then the first 36 invocations compute the poses.
 
-struct Dims {
-    batch: u32,
-    frames: u32,
-    audio_dim: u32,
-    noise_dim: u32,
-    audio_hidden: u32,
-    audio_out: u32,
-    noise_hidden: u32,
-    noise_out: u32,
-    pose_dim: u32,
-    gru_in: u32,
-    hidden: u32,
-    out_hidden: u32,
-    a1_w: u32,
-    a1_b: u32,
-    a2_w: u32,
-    a2_b: u32,
-    n1_w: u32,
-    n1_b: u32,
-    n2_w: u32,
-    n2_b: u32,
-    o1_w: u32,
-    o1_b: u32,
-    o2_w: u32,
-    o2_b: u32,
-    in_audio: u32,
-    in_z: u32,
-    in_seed: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> x: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> poses: array<f32>;
 
 var<workgroup> hidden_shared: array<vec4<f32>, 64>;
-
-fn w(i: u32) -> f32 {
-    return weights[i >> 2u][i & 3u];
-}
 
 @compute @workgroup_size(256)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {

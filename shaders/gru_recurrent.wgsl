@@ -1,3 +1,4 @@
+// prelude: generator_common.wgsl
 // Generator, dispatches 3 and 6 of 8: the GRU recurrence over all frames, both directions.
 //
 // One workgroup per (direction, chunk); invocation j owns hidden unit j. Each step reads the
@@ -10,59 +11,11 @@
 // of ~100 us each on software rasterisers. Hidden width at most 256 (the workgroup size).
 // Output: h[((chunk * 2 + direction) * frames + t) * hidden + j].
 
-struct Dims {
-    batch: u32,
-    frames: u32,
-    audio_dim: u32,
-    noise_dim: u32,
-    audio_hidden: u32,
-    audio_out: u32,
-    noise_hidden: u32,
-    noise_out: u32,
-    pose_dim: u32,
-    gru_in: u32,
-    hidden: u32,
-    out_hidden: u32,
-    a1_w: u32,
-    a1_b: u32,
-    a2_w: u32,
-    a2_b: u32,
-    n1_w: u32,
-    n1_b: u32,
-    n2_w: u32,
-    n2_b: u32,
-    o1_w: u32,
-    o1_b: u32,
-    o2_w: u32,
-    o2_b: u32,
-    in_audio: u32,
-    in_z: u32,
-    in_seed: u32,
-    _pad0: u32,
-}
-
-struct Layer {
-    in_width: u32,
-    w_ih: u32,
-    b_ih: u32,
-    w_hh: u32,
-    b_hh: u32,
-    gamma: u32,
-    beta: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<uniform> layer: Layer;
 @group(0) @binding(3) var<storage, read> g: array<f32>;
 @group(0) @binding(4) var<storage, read_write> h_out: array<f32>;
 
 var<workgroup> h_shared: array<vec4<f32>, 64>;
-
-fn w(i: u32) -> f32 {
-    return weights[i >> 2u][i & 3u];
-}
 
 fn sigmoid(x: f32) -> f32 {
     return 1.0 / (1.0 + exp(-x));

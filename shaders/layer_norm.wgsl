@@ -1,3 +1,4 @@
+// prelude: generator_common.wgsl
 // Generator, dispatches 4 and 7 of 8: sum of the two GRU directions and the LayerNorm over the
 // whole (frames, hidden) block of each chunk, written out as the next stage's input:
 //   x[b, t, k] = (h_fwd + h_rev - mean_b) / sqrt(var_b + 1e-5) * gamma[t, k] + beta[t, k].
@@ -6,59 +7,11 @@
 // memory (two-pass: mean, then variance about it, for accuracy). Normalising here, once per
 // element, keeps the following projection a plain mat-vec.
 
-struct Dims {
-    batch: u32,
-    frames: u32,
-    audio_dim: u32,
-    noise_dim: u32,
-    audio_hidden: u32,
-    audio_out: u32,
-    noise_hidden: u32,
-    noise_out: u32,
-    pose_dim: u32,
-    gru_in: u32,
-    hidden: u32,
-    out_hidden: u32,
-    a1_w: u32,
-    a1_b: u32,
-    a2_w: u32,
-    a2_b: u32,
-    n1_w: u32,
-    n1_b: u32,
-    n2_w: u32,
-    n2_b: u32,
-    o1_w: u32,
-    o1_b: u32,
-    o2_w: u32,
-    o2_b: u32,
-    in_audio: u32,
-    in_z: u32,
-    in_seed: u32,
-    _pad0: u32,
-}
-
-struct Layer {
-    in_width: u32,
-    w_ih: u32,
-    b_ih: u32,
-    w_hh: u32,
-    b_hh: u32,
-    gamma: u32,
-    beta: u32,
-    _pad0: u32,
-}
-
-@group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
 @group(0) @binding(2) var<uniform> layer: Layer;
 @group(0) @binding(3) var<storage, read> h_in: array<f32>;
 @group(0) @binding(4) var<storage, read_write> x_out: array<f32>;
 
 var<workgroup> partial: array<f32, 256>;
-
-fn w(i: u32) -> f32 {
-    return weights[i >> 2u][i & 3u];
-}
 
 // Sum of partial[0..256] into partial[0]; all invocations must call it.
 fn reduce(i: u32) {

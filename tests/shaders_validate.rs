@@ -1,6 +1,6 @@
 //! Every WGSL file under `shaders/` parses and validates with naga (no GPU needed).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use gesticulate_tests::repo_root;
 
@@ -15,14 +15,31 @@ fn wgsl_files() -> Vec<PathBuf> {
     files
 }
 
+/// A shader's source, with the file its first line names as `// prelude: FILE` prepended
+/// (WGSL has no includes; the generator's kernels share their declarations this way, and
+/// gesture-gpu concatenates them the same way).
+fn with_prelude(path: &Path) -> String {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).unwrap_or_else(|e| panic!("cannot read {}: {e}", p.display()))
+    };
+    let source = read(path);
+    match source
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("// prelude: "))
+    {
+        Some(prelude) => format!("{}{source}", read(&path.with_file_name(prelude.trim()))),
+        None => source,
+    }
+}
+
 #[test]
 fn every_shader_parses_and_validates() {
     let files = wgsl_files();
     assert!(!files.is_empty(), "no WGSL files found under shaders/");
     let mut failures = Vec::new();
     for path in &files {
-        let source = std::fs::read_to_string(path)
-            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        let source = with_prelude(path);
         let module = match naga::front::wgsl::parse_str(&source) {
             Ok(module) => module,
             Err(error) => {

@@ -39,13 +39,22 @@ use layout::{input_layout, pack, Dims, InputLayout};
 /// Compute dispatches per batch of chunks (whatever the batch size).
 pub const DISPATCHES_PER_BATCH: u32 = 8;
 
-/// WGSL sources of the generator's kernels.
+/// WGSL sources of the generator's kernels, each with the shared declarations of
+/// `generator_common.wgsl` prepended (WGSL has no includes).
 pub mod shaders {
-    pub const INPUT: &str = include_str!("../../../shaders/generator_input.wgsl");
-    pub const PROJECT: &str = include_str!("../../../shaders/gru_project.wgsl");
-    pub const RECURRENT: &str = include_str!("../../../shaders/gru_recurrent.wgsl");
-    pub const LAYER_NORM: &str = include_str!("../../../shaders/layer_norm.wgsl");
-    pub const OUTPUT: &str = include_str!("../../../shaders/generator_output.wgsl");
+    macro_rules! with_common {
+        ($file:literal) => {
+            concat!(
+                include_str!("../../../shaders/generator_common.wgsl"),
+                include_str!(concat!("../../../shaders/", $file))
+            )
+        };
+    }
+    pub const INPUT: &str = with_common!("generator_input.wgsl");
+    pub const PROJECT: &str = with_common!("gru_project.wgsl");
+    pub const RECURRENT: &str = with_common!("gru_recurrent.wgsl");
+    pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
+    pub const OUTPUT: &str = with_common!("generator_output.wgsl");
     /// All of them, with their file names.
     pub const ALL: [(&str, &str); 5] = [
         ("generator_input.wgsl", INPUT),

@@ -1,4 +1,4 @@
-//! The generator's shaders agree with each other and with the Rust uniform structs.
+//! The generator's shaders share one declaration of the uniform structs, matching Rust's.
 
 use gesture_gpu::layout::{Dims, Layer};
 use gesture_gpu::shaders;
@@ -16,15 +16,12 @@ fn field_count(text: &str) -> usize {
 }
 
 #[test]
-fn every_shader_declares_the_same_uniform_structs() {
+fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
     for (name, size) in [("Dims", size_of::<Dims>()), ("Layer", size_of::<Layer>())] {
-        let texts: Vec<(&str, &str)> = shaders::ALL
-            .iter()
-            .filter_map(|(file, src)| struct_text(src, name).map(|t| (*file, t)))
-            .collect();
-        assert!(!texts.is_empty(), "no shader declares {name}");
-        for (file, text) in &texts {
-            assert_eq!(*text, texts[0].1, "{file} declares a different {name}");
+        for (file, src) in shaders::ALL {
+            let declared = src.matches(&format!("struct {name} {{")).count();
+            assert_eq!(declared, 1, "{file} declares {name} {declared} times");
+            let text = struct_text(src, name).unwrap_or_default();
             assert_eq!(
                 field_count(text) * 4,
                 size,
