@@ -47,6 +47,36 @@ pub fn chunk_count(frames: usize, chunk_frames: usize, hop_frames: usize) -> usi
     }
 }
 
+/// Places chunk `k`'s output (`chunk` frames, flat) into `timeline` at frame `k * hop`,
+/// cross-fading its first `seed_frames` frames with what the previous chunk left there, and
+/// writes the next chunk's seed poses (this chunk's frames `hop .. hop + seed_frames`, the rest
+/// zero) into `seed_poses`. `timeline` must already hold `k * hop + chunk` frames.
+pub fn place_chunk(
+    timeline: &mut [[f32; POSE_DIM]],
+    out: &[f32],
+    seed_poses: &mut [f32],
+    k: usize,
+    hop: usize,
+    seed_frames: usize,
+) {
+    let chunk = out.len() / POSE_DIM;
+    for t in 0..chunk {
+        let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
+        let dst = &mut timeline[k * hop + t];
+        let w_prev = if k > 0 && t < seed_frames {
+            crossfade_weight(t, seed_frames)
+        } else {
+            0.0
+        };
+        for (d, v) in dst.iter_mut().zip(frame) {
+            *d = w_prev * *d + (1.0 - w_prev) * v;
+        }
+    }
+    seed_poses.fill(0.0);
+    seed_poses[..seed_frames * POSE_DIM]
+        .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+}
+
 /// Weight of the previous chunk at overlap frame `i` of `seed_frames`: 0.8, 0.6, 0.4, 0.2 for 4.
 pub fn crossfade_weight(i: usize, seed_frames: usize) -> f32 {
     1.0 - (i + 1) as f32 / (seed_frames + 1) as f32
@@ -123,21 +153,7 @@ pub fn synthesize(
             return Err(ModelError::input("generator output", "has the wrong size"));
         }
         for ((timeline, out), poses) in timelines.iter_mut().zip(&outputs).zip(&mut seed_poses) {
-            for t in 0..chunk {
-                let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
-                let dst = &mut timeline[k * hop + t];
-                let w_prev = if k > 0 && t < seed_frames {
-                    crossfade_weight(t, seed_frames)
-                } else {
-                    0.0
-                };
-                for (d, v) in dst.iter_mut().zip(frame) {
-                    *d = w_prev * *d + (1.0 - w_prev) * v;
-                }
-            }
-            poses.fill(0.0);
-            poses[..seed_frames * POSE_DIM]
-                .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+            place_chunk(timeline, out, poses, k, hop, seed_frames);
         }
     }
     let (mean, std) = (&manifest.motion.mean, &manifest.motion.std);

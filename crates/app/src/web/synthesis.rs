@@ -14,7 +14,7 @@ use gesture_model::generator::ChunkInput;
 use gesture_model::manifest::Manifest;
 use gesture_model::noise::chunk_noise;
 use gesture_model::skeleton::POSE_DIM;
-use gesture_model::synth::{crossfade_weight, normalise_features, Pose};
+use gesture_model::synth::{normalise_features, place_chunk, Pose};
 use gesture_model::ModelError;
 
 /// Synthesis of one or more takes (one per seed) over a growing sequence of feature frames.
@@ -156,21 +156,7 @@ impl ChunkedSynthesis {
             .zip(&mut self.seed_poses)
         {
             timeline.resize(k * hop + chunk, [0.0; POSE_DIM]);
-            for t in 0..chunk {
-                let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
-                let dst = &mut timeline[k * hop + t];
-                let w_prev = if k > 0 && t < seed_frames {
-                    crossfade_weight(t, seed_frames)
-                } else {
-                    0.0
-                };
-                for (d, v) in dst.iter_mut().zip(frame) {
-                    *d = w_prev * *d + (1.0 - w_prev) * v;
-                }
-            }
-            poses.fill(0.0);
-            poses[..seed_frames * POSE_DIM]
-                .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+            place_chunk(timeline, out, poses, k, hop, seed_frames);
         }
         self.chunks_done += 1;
         Ok(())
