@@ -2,22 +2,17 @@
 
 import numpy as np
 import pytest
+from _training_data import need_corpus_tools
 
 from gesticulate_trainer import dataset, gesture_modes
-from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
 from gesticulate_trainer.prepare import prepare
-from gesticulate_trainer.synth import poses, speech
+from gesticulate_trainer.synth import poses
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
 
 @pytest.fixture(scope="module")
 def splits(tmp_path_factory):
-    try:
-        find_gesticulate_binary()
-    except FeatureExtractionError as error:
-        pytest.skip(str(error))
-    if not speech.espeak_available():
-        pytest.skip("espeak-ng is not installed")
+    need_corpus_tools()
     corpus = tmp_path_factory.mktemp("corpus")
     build_corpus(corpus, CorpusConfig(minutes=6.0, seed=21, takes=2), progress=False)
     out = tmp_path_factory.mktemp("dataset")

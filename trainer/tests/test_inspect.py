@@ -4,10 +4,9 @@ import json
 from pathlib import Path
 
 import pytest
+from _training_data import need_corpus_tools
 
 from gesticulate_trainer.cli import main
-from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
-from gesticulate_trainer.synth import speech
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
 MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
@@ -16,12 +15,7 @@ PNG_MAGIC = b"\x89PNG"
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
-    try:
-        find_gesticulate_binary()
-    except FeatureExtractionError as error:
-        pytest.skip(str(error))
-    if not speech.espeak_available():
-        pytest.skip("espeak-ng is not installed")
+    need_corpus_tools()
     out = tmp_path_factory.mktemp("corpus")
     build_corpus(out, CorpusConfig(minutes=0.3, seed=2, takes=1), progress=False)
     return out

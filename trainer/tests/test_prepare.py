@@ -6,24 +6,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _training_data import need_corpus_tools
 from scipy.io import wavfile
 
 from gesticulate_trainer import bvh, dataset, resample, rotations
 from gesticulate_trainer.cli import main
-from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
 from gesticulate_trainer.prepare import PrepareError, find_pairs, prepare, split_pairs
-from gesticulate_trainer.synth import speech
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
-    try:
-        find_gesticulate_binary()
-    except FeatureExtractionError as error:
-        pytest.skip(str(error))
-    if not speech.espeak_available():
-        pytest.skip("espeak-ng is not installed")
+    need_corpus_tools()
     out = tmp_path_factory.mktemp("corpus24")
     # 24 fps like the Takeuchi corpus, so prepare has to resample.
     build_corpus(out, CorpusConfig(minutes=2.0, seed=11, takes=2, fps=24.0), progress=False)

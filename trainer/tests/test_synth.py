@@ -6,26 +6,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _training_data import need_corpus_tools
 
 from gesticulate_trainer import bvh, motion_stats, resample, rotations
 from gesticulate_trainer.features import (
-    FeatureExtractionError,
-    find_gesticulate_binary,
     model_features,
 )
-from gesticulate_trainer.synth import gestures, poses, speech
+from gesticulate_trainer.synth import gestures, poses
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
 SPEECH_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "speech"
-
-
-def need_tools(espeak: bool = True) -> None:
-    try:
-        find_gesticulate_binary()
-    except FeatureExtractionError as error:
-        pytest.skip(str(error))
-    if espeak and not speech.espeak_available():
-        pytest.skip("espeak-ng is not installed")
 
 
 def need_speech(name: str) -> Path:
@@ -37,7 +27,7 @@ def need_speech(name: str) -> Path:
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
-    need_tools()
+    need_corpus_tools()
     out = tmp_path_factory.mktemp("corpus")
     build_corpus(out, CorpusConfig(minutes=1.0, seed=3, takes=2), progress=False)
     return out
@@ -45,7 +35,7 @@ def corpus(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def jfk_features():
-    need_tools(espeak=False)
+    need_corpus_tools(espeak=False)
     return model_features(need_speech("jfk_ask_not_16k.wav"))
 
 
@@ -79,7 +69,7 @@ def test_corpus_layout_and_manifest(corpus):
 
 
 def test_same_seed_reproduces_and_other_seed_differs(tmp_path):
-    need_tools()
+    need_corpus_tools()
     runs = {}
     for name, seed in (("a", 5), ("b", 5), ("c", 6)):
         build_corpus(tmp_path / name, CorpusConfig(minutes=0.15, seed=seed), progress=False)
