@@ -40,20 +40,24 @@ class DataConfig:
     features: list[str] = field(default_factory=lambda: list(MODEL_FEATURE_NAMES))
 
 
+# The generator's defaults live in one place, `model.GeneratorConfig`.
+_GENERATOR_DEFAULTS = GeneratorConfig()
+
+
 @dataclass
 class ModelConfig:
     """Architecture (DESIGN.md 5 and 6); the generator's part goes into the export manifest."""
 
-    noise_dim: int = 20
-    chunk_frames: int = 34
-    seed_frames: int = 4
-    audio_hidden: int = 64
-    audio_out: int = 128
-    noise_hidden: int = 64
-    noise_out: int = 128
-    gru_hidden: int = 256
-    out_hidden: int = 128
-    dropout: float = 0.2
+    noise_dim: int = _GENERATOR_DEFAULTS.noise_dim
+    chunk_frames: int = _GENERATOR_DEFAULTS.chunk_frames
+    seed_frames: int = _GENERATOR_DEFAULTS.seed_frames
+    audio_hidden: int = _GENERATOR_DEFAULTS.audio_hidden
+    audio_out: int = _GENERATOR_DEFAULTS.audio_out
+    noise_hidden: int = _GENERATOR_DEFAULTS.noise_hidden
+    noise_out: int = _GENERATOR_DEFAULTS.noise_out
+    gru_hidden: int = _GENERATOR_DEFAULTS.gru_hidden
+    out_hidden: int = _GENERATOR_DEFAULTS.out_hidden
+    dropout: float = _GENERATOR_DEFAULTS.dropout
     critic_branch_hidden: int = 32
     critic_branch_out: int = 64
     # Output channels of the critic's six 1-D convolutions (kernels 3, 4, 3, 4, 3, 3; strides
