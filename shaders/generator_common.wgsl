@@ -3,8 +3,16 @@
 // does the same for files whose first line names it as their prelude.
 //
 // `Dims` and `Layer` mirror `gesture_gpu::layout::{Dims, Layer}` field for field (a test
-// checks the sizes). All weights live in one storage buffer of vec4s (the default limit of 8
-// storage buffers per stage rules out one buffer per tensor); `w(i)` reads scalar `i` of it.
+// checks the sizes).
+//
+// All weights live in one rgba32float texture read with textureLoad, not in a storage buffer:
+// quad q (floats 4q .. 4q + 4, every tensor starting on a quad) is texel (q % 2048, q / 2048).
+// On lavapipe a storage-buffer load whose address is not a compile-time constant becomes a
+// loop over the SIMD lanes with a bounds check and a branch per lane and component, while a
+// texel fetch is a branch-free gather of whole 16-byte texels, several times cheaper; on real
+// GPUs texture fetches go through the texture cache and cost about what buffer loads cost.
+// One texture (not one per tensor) keeps a single binding whatever the number of tensors.
+// `wq(q)` reads quad q, `w(i)` scalar i.
 
 struct Dims {
     batch: u32,
@@ -49,8 +57,15 @@ struct Layer {
 }
 
 @group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> weights: array<vec4<f32>>;
+@group(0) @binding(1) var weights: texture_2d<f32>;
+
+// Texels per row of `weights` (a power of two; gesture_gpu::layout::WEIGHT_TEXTURE_WIDTH).
+const WEIGHT_ROW_SHIFT: u32 = 11u;
+
+fn wq(q: u32) -> vec4<f32> {
+    return textureLoad(weights, vec2<u32>(q & ((1u << WEIGHT_ROW_SHIFT) - 1u), q >> WEIGHT_ROW_SHIFT), 0);
+}
 
 fn w(i: u32) -> f32 {
-    return weights[i >> 2u][i & 3u];
+    return wq(i >> 2u)[i & 3u];
 }

@@ -39,7 +39,7 @@ fn second_layer(o: u32, h_quad0: u32, d_hidden: u32, w2: u32, b2: u32) -> f32 {
     let base = w2 / 4u + o * quads;
     var acc = vec4<f32>(0.0);
     for (var k = 0u; k < quads; k = k + 1u) {
-        acc = acc + weights[base + k] * hidden[h_quad0 + k];
+        acc = acc + wq(base + k) * hidden[h_quad0 + k];
     }
     return leaky(acc.x + acc.y + acc.z + acc.w + w(b2 + o));
 }

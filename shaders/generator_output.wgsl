@@ -19,7 +19,7 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let w_base = dims.o1_w / 4u + i * in_quads;
         var acc = vec4<f32>(0.0);
         for (var k = 0u; k < in_quads; k = k + 1u) {
-            acc = acc + weights[w_base + k] * x[frame * in_quads + k];
+            acc = acc + wq(w_base + k) * x[frame * in_quads + k];
         }
         let v = acc.x + acc.y + acc.z + acc.w + w(dims.o1_b + i);
         hidden_shared[i >> 2u][i & 3u] = select(0.2 * v, v, v >= 0.0);
@@ -29,7 +29,7 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let w_base = dims.o2_w / 4u + i * out_quads;
         var acc = vec4<f32>(0.0);
         for (var k = 0u; k < out_quads; k = k + 1u) {
-            acc = acc + weights[w_base + k] * hidden_shared[k];
+            acc = acc + wq(w_base + k) * hidden_shared[k];
         }
         poses[frame * dims.pose_dim + i] = acc.x + acc.y + acc.z + acc.w + w(dims.o2_b + i);
     }

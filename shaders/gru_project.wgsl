@@ -36,23 +36,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var acc2 = vec4<f32>(0.0);
     var acc3 = vec4<f32>(0.0);
     for (var k = 0u; k < quads; k = k + 1u) {
-        let w = mat4x4<f32>(
-            weights[w_base + k],
-            weights[w_base + quads + k],
-            weights[w_base + 2u * quads + k],
-            weights[w_base + 3u * quads + k],
+        let wm = mat4x4<f32>(
+            wq(w_base + k),
+            wq(w_base + quads + k),
+            wq(w_base + 2u * quads + k),
+            wq(w_base + 3u * quads + k),
         );
-        // transpose(w) * x = the four rows' dot products with x.
-        acc0 = acc0 + x[x0 + k] * w;
-        acc1 = acc1 + x[x1 + k] * w;
-        acc2 = acc2 + x[x2 + k] * w;
-        acc3 = acc3 + x[x3 + k] * w;
+        // transpose(wm) * x = the four rows' dot products with x.
+        acc0 = acc0 + x[x0 + k] * wm;
+        acc1 = acc1 + x[x1 + k] * wm;
+        acc2 = acc2 + x[x2 + k] * wm;
+        acc3 = acc3 + x[x3 + k] * wm;
     }
     let bias = vec4<f32>(
-        weights[(layer.b_ih + row0) >> 2u][(layer.b_ih + row0) & 3u],
-        weights[(layer.b_ih + row0 + 1u) >> 2u][(layer.b_ih + row0 + 1u) & 3u],
-        weights[(layer.b_ih + row0 + 2u) >> 2u][(layer.b_ih + row0 + 2u) & 3u],
-        weights[(layer.b_ih + row0 + 3u) >> 2u][(layer.b_ih + row0 + 3u) & 3u],
+        w(layer.b_ih + row0),
+        w(layer.b_ih + row0 + 1u),
+        w(layer.b_ih + row0 + 2u),
+        w(layer.b_ih + row0 + 3u),
     );
     let accs = array<vec4<f32>, 4>(acc0, acc1, acc2, acc3);
     for (var f = 0u; f < 4u; f = f + 1u) {

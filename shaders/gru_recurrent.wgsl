@@ -47,9 +47,9 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     var rows: array<vec4<f32>, 192>;
     if (owns_unit) {
         for (var k = 0u; k < quads; k = k + 1u) {
-            rows[k] = weights[base + row_r * quads + k];
-            rows[64u + k] = weights[base + row_z * quads + k];
-            rows[128u + k] = weights[base + row_n * quads + k];
+            rows[k] = wq(base + row_r * quads + k);
+            rows[64u + k] = wq(base + row_z * quads + k);
+            rows[128u + k] = wq(base + row_n * quads + k);
         }
     }
     var h = 0.0;

@@ -1,7 +1,9 @@
 //! How the generator's weights and activations are laid out in GPU buffers.
 //!
-//! All weights go into one storage buffer (a single binding per kernel, whatever the number of
-//! tensors), each tensor starting on a 4-float boundary so kernels can read rows as `vec4`.
+//! All weights go into one rgba32float texture, [`WEIGHT_TEXTURE_WIDTH`] texels per row (a single
+//! binding per kernel, whatever the number of tensors; texel fetches are far cheaper than
+//! storage-buffer loads on lavapipe, see `generator_common.wgsl`), each tensor starting on a
+//! 4-float boundary so kernels can read rows as `vec4` texels.
 //! Forward and reverse GRU tensors are stacked (`[6H x in]`, `[6H]`, ...) so one projection
 //! dispatch and one recurrence dispatch cover both directions. [`Dims`] and [`Layer`] mirror
 //! the WGSL structs of the same names (a test checks the shaders agree with each other).
@@ -13,6 +15,17 @@ use crate::error::GpuError;
 
 /// Widest hidden layer the kernels support (their workgroup size).
 pub const MAX_HIDDEN: usize = 256;
+
+/// Texels (quads of floats) per row of the weight texture; `WEIGHT_ROW_SHIFT` in
+/// `generator_common.wgsl` is its base-2 logarithm.
+pub const WEIGHT_TEXTURE_WIDTH: u32 = 2048;
+
+/// The weight texture's height for `floats` packed floats (at least one row).
+pub fn weight_texture_height(floats: usize) -> u32 {
+    (floats.div_ceil(4) as u32)
+        .div_ceil(WEIGHT_TEXTURE_WIDTH)
+        .max(1)
+}
 
 /// The `Dims` uniform of every generator shader; offsets are in floats.
 #[repr(C)]

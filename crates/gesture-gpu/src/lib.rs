@@ -104,6 +104,50 @@ fn storage(
     })
 }
 
+/// Uploads the packed weights as the rgba32float texture the kernels read (see `layout`).
+fn weight_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    packed: &[f32],
+) -> Result<wgpu::TextureView, GpuError> {
+    let width = layout::WEIGHT_TEXTURE_WIDTH;
+    let height = layout::weight_texture_height(packed.len());
+    let max = device.limits().max_texture_dimension_2d;
+    if height > max {
+        return Err(GpuError::Unsupported(format!(
+            "the weights need a texture {height} texels high, the device allows {max}"
+        )));
+    }
+    let mut data = packed.to_vec();
+    data.resize((width * height * 4) as usize, 0.0);
+    let size = wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: 1,
+    };
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("generator weights"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    queue.write_texture(
+        texture.as_image_copy(),
+        bytemuck::cast_slice(&data),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(width * 16),
+            rows_per_image: Some(height),
+        },
+        size,
+    );
+    Ok(texture.create_view(&Default::default()))
+}
+
 impl GpuGenerator {
     /// Uploads the weights and creates every buffer and pipeline for batches of up to
     /// `max_batch` chunks.
@@ -117,11 +161,7 @@ impl GpuGenerator {
         let packed = pack(weights, max_batch)?;
         let a = &weights.arch;
         let (t, h) = (a.chunk_frames, a.gru_hidden);
-        let weight_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("generator weights"),
-            contents: bytemuck::cast_slice(&packed.data),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let weight_view = weight_texture(device, queue, &packed.data)?;
         let uniform = |label: &str, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -173,16 +213,28 @@ impl GpuGenerator {
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
 
+        // Bindings: 0 the dims uniform, 1 the weight texture, then `buffers`.
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             let layout = pipeline.get_bind_group_layout(0);
-            let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
+            let mut entries = vec![
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: dims_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&weight_view),
+                },
+            ];
+            entries.extend(
+                buffers
+                    .iter()
+                    .enumerate()
+                    .map(|(i, b)| wgpu::BindGroupEntry {
+                        binding: i as u32 + 2,
+                        resource: b.as_entire_binding(),
+                    }),
+            );
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: None,
                 layout: &layout,
@@ -192,10 +244,7 @@ impl GpuGenerator {
         // gru_project.wgsl: one invocation per 4 rows x 4 frames, 64 per workgroup.
         let rows_groups = (6 * h / 4).div_ceil(64) as u32;
         let mut stages = vec![Stage {
-            bind_group: bind(
-                &input_pipeline,
-                &[&dims_buffer, &weight_buffer, &inputs, &x0],
-            ),
+            bind_group: bind(&input_pipeline, &[&inputs, &x0]),
             pipeline: input_pipeline,
             x: t as u32, // frames
             y_per_chunk: 1,
@@ -203,30 +252,21 @@ impl GpuGenerator {
         }];
         for (layer, layer_input) in layer_buffers.iter().zip([&x0, &xn]) {
             stages.push(Stage {
-                bind_group: bind(
-                    &project_pipeline,
-                    &[&dims_buffer, &weight_buffer, layer, layer_input, &g],
-                ),
+                bind_group: bind(&project_pipeline, &[layer, layer_input, &g]),
                 pipeline: project_pipeline.clone(),
                 x: rows_groups,
                 y_per_chunk: t as u32,
                 y_block: 4,
             });
             stages.push(Stage {
-                bind_group: bind(
-                    &recurrent_pipeline,
-                    &[&dims_buffer, &weight_buffer, layer, &g, &hid],
-                ),
+                bind_group: bind(&recurrent_pipeline, &[layer, &g, &hid]),
                 pipeline: recurrent_pipeline.clone(),
                 x: 2, // directions
                 y_per_chunk: 1,
                 y_block: 1,
             });
             stages.push(Stage {
-                bind_group: bind(
-                    &norm_pipeline,
-                    &[&dims_buffer, &weight_buffer, layer, &hid, &xn],
-                ),
+                bind_group: bind(&norm_pipeline, &[layer, &hid, &xn]),
                 pipeline: norm_pipeline.clone(),
                 x: 1,
                 y_per_chunk: 1,
@@ -234,10 +274,7 @@ impl GpuGenerator {
             });
         }
         stages.push(Stage {
-            bind_group: bind(
-                &output_pipeline,
-                &[&dims_buffer, &weight_buffer, &xn, &poses],
-            ),
+            bind_group: bind(&output_pipeline, &[&xn, &poses]),
             pipeline: output_pipeline,
             x: t as u32, // frames
             y_per_chunk: 1,
