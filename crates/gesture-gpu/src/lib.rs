@@ -8,7 +8,8 @@
 //!
 //! 1. `generator_input.wgsl`: audio and noise MLPs and the seed poses into GRU-1 input frames;
 //! 2. `gru_project.wgsl`: GRU-1 input projections of all frames and both directions;
-//! 3. `gru_recurrent.wgsl`: GRU-1 recurrence, one workgroup per (direction, chunk);
+//! 3. the GRU-1 recurrence ([`recurrent`], generated for the hidden width), one workgroup per
+//!    (direction, chunk);
 //! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
 //! 5. - 7. the same three for GRU-2;
 //! 8. `generator_output.wgsl`: output MLP.
@@ -23,6 +24,7 @@
 mod device;
 mod error;
 pub mod layout;
+pub mod recurrent;
 
 use std::sync::mpsc;
 
@@ -52,17 +54,23 @@ pub mod shaders {
     }
     pub const INPUT: &str = with_common!("generator_input.wgsl");
     pub const PROJECT: &str = with_common!("gru_project.wgsl");
-    pub const RECURRENT: &str = with_common!("gru_recurrent.wgsl");
     pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
     pub const OUTPUT: &str = with_common!("generator_output.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 5] = [
+    pub const ALL: [(&str, &str); 4] = [
         ("generator_input.wgsl", INPUT),
         ("gru_project.wgsl", PROJECT),
-        ("gru_recurrent.wgsl", RECURRENT),
         ("layer_norm.wgsl", LAYER_NORM),
         ("generator_output.wgsl", OUTPUT),
     ];
+    /// The prelude alone.
+    pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
+
+    /// The GRU recurrence kernel for hidden width `hidden`, prelude included: generated, not
+    /// a file (see [`crate::recurrent`]).
+    pub fn recurrent(hidden: usize) -> String {
+        format!("{COMMON}{}", crate::recurrent::source(hidden))
+    }
 }
 
 /// One dispatch: its pipeline, bindings and grid `(x, y * batch, 1)`.
@@ -209,7 +217,7 @@ impl GpuGenerator {
         };
         let input_pipeline = pipeline("generator_input", shaders::INPUT);
         let project_pipeline = pipeline("gru_project", shaders::PROJECT);
-        let recurrent_pipeline = pipeline("gru_recurrent", shaders::RECURRENT);
+        let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h));
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
 

@@ -18,10 +18,12 @@ fn field_count(text: &str) -> usize {
 #[test]
 fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
     for (name, size) in [("Dims", size_of::<Dims>()), ("Layer", size_of::<Layer>())] {
-        for (file, src) in shaders::ALL {
+        let recurrent = ("recurrent (generated)", shaders::recurrent(256));
+        let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));
+        for (file, src) in all.chain([recurrent]) {
             let declared = src.matches(&format!("struct {name} {{")).count();
             assert_eq!(declared, 1, "{file} declares {name} {declared} times");
-            let text = struct_text(src, name).unwrap_or_default();
+            let text = struct_text(&src, name).unwrap_or_default();
             assert_eq!(
                 field_count(text) * 4,
                 size,
