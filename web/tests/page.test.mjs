@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, foregroundFraction, avatarRect,
+  ROOT, ARTIFACTS, hasDist, dataFile, serve, launch, openPage, status, waitForStatus, foregroundFraction, avatarRect, maxAbsDiff,
 } from './harness.mjs';
 
 test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missing: run scripts/build-web.sh' }, async () => {
@@ -20,6 +20,18 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
     assert.equal(first.avatar, 'default mannequin');
     assert.equal(first.error, null, `no error shown: ${first.error}`);
     assert.equal(first.pose.length, 36);
+
+    // Silent, the avatar stands in the shared rest pose (arms hanging at the sides) with a
+    // gentle sway, not in the skeleton's T-pose (all rotations zero).
+    const restJoints = JSON.parse(fs.readFileSync(path.join(ROOT, 'crates', 'gesture-model', 'assets', 'rest_pose.json'), 'utf8')).joints;
+    const rest = Object.values(restJoints).flat();
+    const s1 = await status(page);
+    const idle1 = s1.pose;
+    // Software renderers draw a frame a second or slower: wait for frames, not for time.
+    await page.waitForTimeout(500);
+    const idle2 = (await waitForStatus(page, (st) => st.frames_rendered >= s1.frames_rendered + 2, 30_000, 'two more frames')).pose;
+    assert.ok(maxAbsDiff(idle1, rest) < 0.1, `idle pose near the rest pose (max diff ${maxAbsDiff(idle1, rest)})`);
+    assert.ok(maxAbsDiff(idle1, idle2) > 1e-4, 'and it sways');
 
     // The generator's GPU path agrees with the CPU reference (checked by the page at start).
     // Where the kernels disagree (a driver or a kernel bug), the page must notice, say so

@@ -1,6 +1,7 @@
 //! The Gesticulate model contract (DESIGN.md sections 4-7), free of GPU and browser code.
 //!
 //! - [`skeleton`]: the 12 joints the model drives, on the Takeuchi et al. 2017 BVH skeleton;
+//! - [`rest_pose`]: the pose of silence (arms at the sides), shared with the trainer;
 //! - [`rotation`]: rotation vectors (axis * angle) and quaternions;
 //! - [`bvh`]: reading any BVH file into model motion, writing motion as Takeuchi BVH;
 //! - [`manifest`], [`weights`], [`model`]: the weights contract (DESIGN.md 7), strictly checked;
@@ -16,6 +17,7 @@ pub mod golden;
 pub mod manifest;
 pub mod model;
 pub mod noise;
+pub mod rest_pose;
 pub mod rotation;
 pub mod skeleton;
 pub mod synth;

@@ -5,7 +5,8 @@
 //! stands upright along +Y with the arms stretched sideways (a T-pose); the left arm extends
 //! along -X, the right arm along +X, and the figure faces -Z (in the corpus' full hierarchy the
 //! toes and thumbs point along -Z, and only a figure facing -Z has its left at -X in BVH's
-//! right-handed frame).
+//! right-handed frame). The pose of silence, arms hanging at the sides, is
+//! [`crate::rest_pose::REST_POSE`].
 //!
 //! Motion is 36 numbers a frame: for each joint of [`MODEL_JOINTS`] in order, the rotation
 //! vector (axis * angle, radians) of its local rotation relative to the rest pose.

@@ -8,6 +8,7 @@ use std::f32::consts::TAU;
 
 use avatar::pose::{self, JointRotations};
 use egui::{Color32, Pos2, Rect, Stroke};
+use gesture_model::rest_pose::rest_rotations;
 use gesture_model::rotation::quat_to_rotvec;
 use gesture_model::skeleton::POSE_DIM;
 use gesture_model::synth::Pose;
@@ -52,16 +53,24 @@ pub fn pose_vector(rotations: &JointRotations) -> Pose {
     out
 }
 
-/// Gentle idle motion (breathing sway of the spine, neck and head) at `t_s` seconds.
+/// The pose of silence: the shared rest pose (arms hanging at the sides, the pose the training
+/// corpus rests in) with a gentle breathing sway of the spine, neck and head at `t_s` seconds.
 fn idle_pose(t_s: f32) -> JointRotations {
-    let mut p = [0.0f32; POSE_DIM];
+    let mut sway = [0.0f32; POSE_DIM];
     let wave = |period_s: f32, phase: f32| (TAU * t_s / period_s + phase).sin();
-    p[0] = 0.015 * wave(4.7, 0.0); // Spine, bend
-    p[4] = 0.02 * wave(6.1, 1.0); // Spine1, twist
-    p[6] = 0.02 * wave(5.3, 2.0); // Neck
-    p[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
-    p[10] = 0.025 * wave(9.7, 1.5); // Head, turn
-    pose::rotations_of(&p)
+    sway[0] = 0.015 * wave(4.7, 0.0); // Spine, bend
+    sway[4] = 0.02 * wave(6.1, 1.0); // Spine1, twist
+    sway[6] = 0.02 * wave(5.3, 2.0); // Neck
+    sway[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
+    sway[10] = 0.025 * wave(9.7, 1.5); // Head, turn
+                                       // The hanging arms swing a little forward and back with the breath (local Y of the upper
+                                       // arm; the right arm's is mirrored).
+    sway[16] = 0.03 * wave(4.7, 0.3); // LeftArm
+    sway[28] = -0.03 * wave(4.7, 0.6); // RightArm
+    let sway = pose::rotations_of(&sway);
+    let rest = rest_rotations();
+    // The sway is local to each joint, applied on top of its rest rotation.
+    std::array::from_fn(|j| (rest[j] * sway[j]).normalize())
 }
 
 /// A query parameter of the page address.

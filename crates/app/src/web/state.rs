@@ -7,7 +7,7 @@ use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
 
-use gesture_model::skeleton::POSE_DIM;
+use gesture_model::rest_pose::REST_POSE;
 use gesture_model::synth::Pose;
 use gesture_model::Model;
 
@@ -160,7 +160,7 @@ impl State {
             chunks_generated: 0,
             frames_rendered: 0,
             last_generator_ms: 0.0,
-            pose: [0.0; POSE_DIM],
+            pose: REST_POSE,
             take: None,
             player: None,
             progress: None,
