@@ -1,5 +1,6 @@
 // The microphone path with Chromium's fake microphone playing real speech: within 5 s of
-// starting, chunks are generated and the pose changes between samples.
+// starting, chunks are generated and the pose changes between samples; a new seed applies to
+// the next chunk without restarting the microphone.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import {
@@ -32,6 +33,16 @@ test('mic: speech drives chunks and motion', { skip: (!hasDist() && 'web/dist mi
     s = await status(page);
     console.log(`# ${s.chunks_generated} chunks after ${Date.now() - t0} ms, voice-to-motion latency ${s.latency_s && s.latency_s.toFixed(2)} s, fps ${s.fps.toFixed(1)}`);
     assert.ok(s.latency_s > 0 && s.latency_s < 6, `latency reported: ${s.latency_s}`);
+
+    // A new seed applies from the next live chunk on; the microphone keeps running.
+    assert.equal(s.live_chunk_seed, 1, 'live chunks so far use the page seed');
+    await page.evaluate(() => window.gesticulate.setSeed(4242));
+    const before = (await status(page)).chunks_generated;
+    s = await waitForStatus(page, (st) => st.chunks_generated > before, 6_000, 'a chunk after the seed change');
+    assert.equal(s.seed, 4242);
+    assert.equal(s.mic, 'on', 'the microphone was not restarted');
+    s = await waitForStatus(page, (st) => st.live_chunk_seed === 4242, 6_000, 'a live chunk with the new seed');
+    console.log(`# seed change applied to live chunk ${s.chunks_generated} without restarting the mic`);
     await page.evaluate(() => window.gesticulate.stopMic());
     s = await status(page);
     assert.equal(s.mic, 'off');

@@ -91,6 +91,7 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
             samples_received: 0,
             level: 0.0,
             chunk_starts: VecDeque::new(),
+            last_chunk_seed: None,
             play_frame: 0.0,
         });
         s.mic = MicState::On;

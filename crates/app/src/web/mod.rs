@@ -88,10 +88,9 @@ pub async fn start(
 pub fn status() -> Result<String, JsValue> {
     let shared = shared()?;
     let s = shared.borrow();
-    let (mic_level, live_frames) = s
-        .live
-        .as_ref()
-        .map_or((0.0, 0), |l| (l.level, l.motion_start + l.motion.len()));
+    let (mic_level, live_frames, live_chunk_seed) = s.live.as_ref().map_or((0.0, 0, None), |l| {
+        (l.level, l.motion_start + l.motion.len(), l.last_chunk_seed)
+    });
     let take = s.take.as_ref().map(|t| {
         serde_json::json!({
             "name": t.name,
@@ -122,6 +121,7 @@ pub fn status() -> Result<String, JsValue> {
         "mic": s.mic.label(),
         "mic_level": mic_level,
         "live_motion_frames": live_frames,
+        "live_chunk_seed": live_chunk_seed,
         "seed": s.seed,
         "chunks_generated": s.chunks_generated,
         "frames_rendered": s.frames_rendered,

@@ -86,6 +86,8 @@ pub struct Live {
     pub level: f32,
     /// Chunk boundaries (frame index) generated so far, for the plot.
     pub chunk_starts: VecDeque<usize>,
+    /// The seed the newest live chunk was generated with.
+    pub last_chunk_seed: Option<u64>,
     /// Where playback of the motion queue is (frames, fractional).
     pub play_frame: f64,
 }

@@ -89,6 +89,25 @@ impl ChunkedSynthesis {
         self.finished = true;
     }
 
+    /// The seed of each take (the noise of the next chunk comes from it).
+    pub fn seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    /// Changes take `take`'s seed from the next chunk on, for live input: chunks already made
+    /// stay, the next one draws its noise from `(seed, k)` and is seeded, as always, by the
+    /// previous chunk's last frames, so the motion changes character without a jump. Returns
+    /// whether there is such a take.
+    pub fn reseed(&mut self, take: usize, seed: u64) -> bool {
+        match self.seeds.get_mut(take) {
+            Some(s) => {
+                *s = seed;
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Feature frames pushed so far.
     pub fn feature_frames(&self) -> usize {
         self.frames
@@ -255,6 +274,49 @@ mod tests {
                 assert_eq!(&live.motion(take, 0, frames), expected, "live take {take}");
             }
         }
+    }
+
+    #[test]
+    fn reseeding_changes_only_the_chunks_after_it() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = CpuGenerator::new(model.weights.clone());
+        let feats = features(130);
+        let mut plain = ChunkedSynthesis::new(&model.manifest, &[3]);
+        let mut switched = ChunkedSynthesis::new(&model.manifest, &[3]);
+        for s in [&mut plain, &mut switched] {
+            s.push_features(&feats[..64]).expect("finite");
+            drive(s, &mut generator);
+        }
+        assert_eq!(switched.chunks_done(), 2);
+        assert!(switched.reseed(0, 44));
+        assert!(!switched.reseed(1, 44), "there is one take only");
+        assert_eq!(switched.seeds(), &[44]);
+        let next = switched.next_inputs();
+        let k = switched.chunks_done() as u64;
+        assert!(next.is_none(), "the third chunk waits for its features");
+        for s in [&mut plain, &mut switched] {
+            s.push_features(&feats[64..]).expect("finite");
+        }
+        let inputs = switched.next_inputs().expect("the third chunk is ready");
+        assert_eq!(
+            inputs[0].z,
+            chunk_noise(44, k, model.manifest.architecture.noise_dim)
+        );
+        for s in [&mut plain, &mut switched] {
+            drive(s, &mut generator);
+        }
+        let final_before = 2 * model.manifest.chunk.hop_frames;
+        assert_eq!(
+            plain.motion(0, 0, final_before),
+            switched.motion(0, 0, final_before),
+            "frames made before the new seed stay"
+        );
+        let after = |s: &ChunkedSynthesis| s.motion(0, final_before + 4, 130);
+        assert_ne!(
+            after(&plain),
+            after(&switched),
+            "later frames follow the new seed"
+        );
     }
 
     #[test]

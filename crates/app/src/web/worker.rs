@@ -3,7 +3,8 @@
 //!
 //! One owner for the generators means no GPU buffer is ever used by two requests at once. A new
 //! seed or file bumps `State::file_generation`; the worker notices between chunks and starts
-//! over, while playback goes on with the previous motion until the new one is complete.
+//! over, while playback goes on with the previous motion until the new one is complete. Live
+//! input takes a new seed from its next chunk on.
 
 use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
 use gesture_model::skeleton::POSE_DIM;
@@ -216,6 +217,11 @@ async fn live_step(
             }
         }
     }
+    // A new seed applies from the next chunk on, without restarting the microphone.
+    let seed = shared.borrow().seed;
+    if r.synthesis.seeds().first() != Some(&seed) {
+        r.synthesis.reseed(0, seed);
+    }
     let Some(inputs) = r.synthesis.next_inputs() else {
         return !frames.is_empty();
     };
@@ -238,6 +244,7 @@ async fn live_step(
             l.motion.push_back(r.smoother.push(pose));
         }
         l.chunk_starts.push_back(chunk_start);
+        l.last_chunk_seed = Some(seed);
         while l.chunk_starts.len() > 16 {
             l.chunk_starts.pop_front();
         }
