@@ -17,7 +17,7 @@ APT_PACKAGES=(
   mesa-vulkan-drivers   # lavapipe: headless Vulkan for the wgpu tests
   chromium chromium-driver  # browser tests
   espeak-ng             # synthesised speech for the synthetic corpus and the demo
-  binaryen              # wasm-opt for the web build
+  lame                  # MP3 encoder: the browser tests make an MP3 from real speech
 )
 command -v node >/dev/null 2>&1 || APT_PACKAGES+=(nodejs npm)
 missing=()

@@ -1,10 +1,11 @@
-// The file path: real speech loaded by URL (WAV, plus OGG / FLAC / MP3 made from it when an
-// encoder is installed), motion generated for the whole file, the same seed gives the same
-// poses and another seed different ones, and the BVH export downloads a file the trainer's
-// BVH reader loads.
+// The file path: real speech loaded by URL (WAV, plus OGG / FLAC made from it when sox is
+// installed) and dropped onto the page (WAV and an MP3 that lame encodes from it), motion
+// generated for the whole file, the same seed gives the same poses and another seed different
+// ones, and the BVH export downloads a file the trainer's BVH reader loads.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { execFileSync, spawnSync } from 'node:child_process';
 import {
@@ -18,27 +19,28 @@ function have(cmd) {
   return spawnSync('sh', ['-c', `command -v ${cmd}`]).status === 0;
 }
 
-/// Encodes the WAV into other formats with what is installed (sox: OGG, FLAC; ffmpeg or lame: MP3).
-function encodings(wav) {
-  const out = [];
-  if (have('sox')) {
-    for (const ext of ['ogg', 'flac']) {
-      const file = path.join(ARTIFACTS, `speech.${ext}`);
-      execFileSync('sox', [wav, file]);
-      out.push(ext);
-    }
-  }
-  const mp3 = path.join(ARTIFACTS, 'speech.mp3');
-  if (have('ffmpeg')) {
-    execFileSync('ffmpeg', ['-y', '-loglevel', 'error', '-i', wav, mp3]);
-    out.push('mp3');
-  } else if (have('lame')) {
-    execFileSync('lame', ['--quiet', wav, mp3]);
-    out.push('mp3');
-  } else {
-    console.log('# no MP3 encoder (ffmpeg or lame) installed: MP3 decoding not tested');
-  }
-  return out;
+/// Encodes the WAV into the formats sox can write (OGG, FLAC) when sox is installed.
+function soxEncodings(wav) {
+  if (!have('sox')) return [];
+  return ['ogg', 'flac'].map((ext) => {
+    execFileSync('sox', [wav, path.join(ARTIFACTS, `speech.${ext}`)]);
+    return ext;
+  });
+}
+
+/// Drops `bytes` as a file called `name` onto the page's canvas, as a visitor would.
+async function dropFile(page, name, bytes, type) {
+  await page.evaluate(
+    ({ name, b64, type }) => {
+      const raw = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+      const dt = new DataTransfer();
+      dt.items.add(new File([raw], name, { type }));
+      const canvas = document.getElementById('gesticulate-canvas');
+      canvas.dispatchEvent(new DragEvent('dragover', { dataTransfer: dt, bubbles: true, cancelable: true }));
+      canvas.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    },
+    { name, b64: Buffer.from(bytes).toString('base64'), type },
+  );
 }
 
 async function posesAt(page, times) {
@@ -112,7 +114,7 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
     }
 
     // Other formats through decodeAudioData.
-    for (const ext of encodings(dataFile(SPEECH))) {
+    for (const ext of soxEncodings(dataFile(SPEECH))) {
       await page.evaluate((u) => window.gesticulate.loadAudio(u), `__gen/speech.${ext}`);
       s = await status(page);
       assert.equal(s.error, null, `${ext}: ${s.error}`);
@@ -145,5 +147,49 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
   } finally {
     await browser.close();
     await server.close();
+  }
+});
+
+const NO_LAME = !have('lame') && 'lame (the MP3 encoder) is not installed: apt-get install lame, or run scripts/setup.sh';
+
+test('file: a dropped WAV and MP3 animate, and a seed reproduces its poses', { skip: (!hasDist() && 'web/dist missing: run scripts/build-web.sh') || (!dataFile(SPEECH) && `../shared/data/${SPEECH} missing`) || NO_LAME }, async () => {
+  const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'gesticulate-mp3-'));
+  const mp3 = path.join(tmp, 'arctic_a0007.mp3');
+  execFileSync('lame', ['--quiet', dataFile(SPEECH), mp3]);
+  const server = await serve();
+  const browser = await launch({ webgpu: true });
+  try {
+    const { page, errors } = await openPage(browser.context, server.url, '?seed=5');
+    const files = [
+      ['arctic_a0007.wav', fs.readFileSync(dataFile(SPEECH)), 'audio/wav'],
+      ['arctic_a0007.mp3', fs.readFileSync(mp3), 'audio/mpeg'],
+    ];
+    for (const [name, bytes, type] of files) {
+      const t0 = Date.now();
+      await dropFile(page, name, bytes, type);
+      const ready = (st) => st.take && st.take.name === name && st.take.motion_seed === 5 && st.take.motion_frames === st.take.frames && !st.progress;
+      let s = await waitForStatus(page, (st) => ready(st) || st.error, 60_000, `${name} decoded and animated`);
+      assert.equal(s.error, null, `${name}: ${s.error}`);
+      // 4.0 s at 20 fps; the MP3 carries the encoder's delay and padding (a few frames).
+      assert.ok(Math.abs(s.take.frames - 80) <= 3, `${name}: ${s.take.frames} frames`);
+      console.log(`# dropped ${name} (${bytes.length} bytes): ${s.take.frames} frames animated in ${Date.now() - t0} ms`);
+      const a = await posesAt(page, TIMES_S);
+      await page.evaluate(() => window.gesticulate.setSeed(9));
+      const b = await posesAt(page, TIMES_S);
+      await page.evaluate(() => window.gesticulate.setSeed(5));
+      s = await status(page);
+      assert.equal(s.take.motion_seed, 5, `${name}: regenerated for seed 5`);
+      const c = await posesAt(page, TIMES_S);
+      for (let i = 0; i < TIMES_S.length; i += 1) {
+        assert.equal(maxAbsDiff(a[i], c[i]), 0, `${name}: same seed, same pose at ${TIMES_S[i]} s`);
+      }
+      const seedDiff = Math.max(...TIMES_S.map((_, i) => maxAbsDiff(a[i], b[i])));
+      assert.ok(seedDiff > 1e-3, `${name}: different seeds differ (max ${seedDiff})`);
+    }
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+    await server.close();
+    fs.rmSync(tmp, { recursive: true, force: true });
   }
 });
