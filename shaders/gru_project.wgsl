@@ -10,16 +10,21 @@
 @group(0) @binding(3) var<storage, read> x: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> g: array<f32>;
 
-// Register blocking: each invocation computes a 4-row x 4-frame block, so every vec4 it loads
-// feeds four dot products. On lavapipe a storage load is a per-lane gather and costs far more
-// than the arithmetic, so this cuts the time of the projection several-fold; on real GPUs the
-// 4 x 4 block still leaves thousands of invocations per dispatch.
+// Register blocking: each invocation computes a 4-row x 8-frame block, so every weight texel
+// it loads feeds eight dot products and every input vec4 four. On lavapipe every load whose
+// address is not a compile-time constant is a per-lane gather and costs far more than the
+// arithmetic, so the loads per multiply-add set the time: 12 loads per 128 of them here
+// (4 x 4 blocks took 8 per 64, about 1.4x the time). The 8 accumulators are named, not an
+// array, because an indexed private array is itself a per-lane gather there. On real GPUs
+// the block still leaves hundreds of invocations per chunk and thousands per batch.
+const FRAME_BLOCK: u32 = 8u;
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let rows = 6u * dims.hidden;
     let frames = dims.batch * dims.frames;
     let row0 = gid.x * 4u;
-    let frame0 = gid.y * 4u;
+    let frame0 = gid.y * FRAME_BLOCK;
     if (row0 >= rows || frame0 >= frames) {
         return;
     }
@@ -31,10 +36,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x1 = min(frame0 + 1u, last) * quads;
     let x2 = min(frame0 + 2u, last) * quads;
     let x3 = min(frame0 + 3u, last) * quads;
+    let x4 = min(frame0 + 4u, last) * quads;
+    let x5 = min(frame0 + 5u, last) * quads;
+    let x6 = min(frame0 + 6u, last) * quads;
+    let x7 = min(frame0 + 7u, last) * quads;
     var acc0 = vec4<f32>(0.0); // frame0, rows row0..row0+3
     var acc1 = vec4<f32>(0.0);
     var acc2 = vec4<f32>(0.0);
     var acc3 = vec4<f32>(0.0);
+    var acc4 = vec4<f32>(0.0);
+    var acc5 = vec4<f32>(0.0);
+    var acc6 = vec4<f32>(0.0);
+    var acc7 = vec4<f32>(0.0);
     for (var k = 0u; k < quads; k = k + 1u) {
         let wm = mat4x4<f32>(
             wq(w_base + k),
@@ -47,6 +60,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         acc1 = acc1 + x[x1 + k] * wm;
         acc2 = acc2 + x[x2 + k] * wm;
         acc3 = acc3 + x[x3 + k] * wm;
+        acc4 = acc4 + x[x4 + k] * wm;
+        acc5 = acc5 + x[x5 + k] * wm;
+        acc6 = acc6 + x[x6 + k] * wm;
+        acc7 = acc7 + x[x7 + k] * wm;
     }
     let bias = vec4<f32>(
         w(layer.b_ih + row0),
@@ -54,16 +71,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         w(layer.b_ih + row0 + 2u),
         w(layer.b_ih + row0 + 3u),
     );
-    let accs = array<vec4<f32>, 4>(acc0, acc1, acc2, acc3);
-    for (var f = 0u; f < 4u; f = f + 1u) {
-        let frame = frame0 + f;
-        if (frame < frames) {
-            let v = accs[f] + bias;
-            let o = frame * rows + row0;
-            g[o] = v.x;
-            g[o + 1u] = v.y;
-            g[o + 2u] = v.z;
-            g[o + 3u] = v.w;
-        }
+    store(frame0, frames, rows, row0, acc0 + bias);
+    store(frame0 + 1u, frames, rows, row0, acc1 + bias);
+    store(frame0 + 2u, frames, rows, row0, acc2 + bias);
+    store(frame0 + 3u, frames, rows, row0, acc3 + bias);
+    store(frame0 + 4u, frames, rows, row0, acc4 + bias);
+    store(frame0 + 5u, frames, rows, row0, acc5 + bias);
+    store(frame0 + 6u, frames, rows, row0, acc6 + bias);
+    store(frame0 + 7u, frames, rows, row0, acc7 + bias);
+}
+
+// Rows row0..row0+3 of `frame`, unless the frame is past the end.
+fn store(frame: u32, frames: u32, rows: u32, row0: u32, v: vec4<f32>) {
+    if (frame < frames) {
+        let o = frame * rows + row0;
+        g[o] = v.x;
+        g[o + 1u] = v.y;
+        g[o + 2u] = v.z;
+        g[o + 3u] = v.w;
     }
 }

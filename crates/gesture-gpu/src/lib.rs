@@ -249,7 +249,7 @@ impl GpuGenerator {
                 entries: &entries,
             })
         };
-        // gru_project.wgsl: one invocation per 4 rows x 4 frames, 64 per workgroup.
+        // gru_project.wgsl: one invocation per 4 rows x 8 frames, 64 per workgroup.
         let rows_groups = (6 * h / 4).div_ceil(64) as u32;
         let mut stages = vec![Stage {
             bind_group: bind(&input_pipeline, &[&inputs, &x0]),
@@ -264,7 +264,7 @@ impl GpuGenerator {
                 pipeline: project_pipeline.clone(),
                 x: rows_groups,
                 y_per_chunk: t as u32,
-                y_block: 4,
+                y_block: 8,
             });
             stages.push(Stage {
                 bind_group: bind(&recurrent_pipeline, &[layer, &g, &hid]),
