@@ -10,29 +10,32 @@
 @group(0) @binding(3) var<storage, read> x: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> g: array<f32>;
 
-// Register blocking: each invocation computes a 4-row x 8-frame block, so every weight texel
-// it loads feeds eight dot products and every input vec4 four. On lavapipe every load whose
+// Register blocking: each invocation computes an 8-row x 8-frame block, so every weight texel
+// it loads feeds eight dot products and every input vec4 eight. On lavapipe every load whose
 // address is not a compile-time constant is a per-lane gather and costs far more than the
-// arithmetic, so the loads per multiply-add set the time: 12 loads per 128 of them here
-// (4 x 4 blocks took 8 per 64, about 1.4x the time). The 8 accumulators are named, not an
-// array, because an indexed private array is itself a per-lane gather there. On real GPUs
-// the block still leaves hundreds of invocations per chunk and thousands per batch.
+// arithmetic, so the loads per multiply-add set the time: 16 loads per 256 of them here
+// (4 x 4 blocks took 8 per 64). The 16 accumulators are named, not an array, because an
+// indexed private array is itself a per-lane gather there (spilled named values are plain
+// vector loads). On real GPUs the block still leaves a hundred invocations per chunk and
+// thousands per batch.
+const ROW_BLOCK: u32 = 8u;
 const FRAME_BLOCK: u32 = 8u;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let rows = 6u * dims.hidden;
     let frames = dims.batch * dims.frames;
-    let row0 = gid.x * 4u;
+    let row0 = gid.x * ROW_BLOCK;
     let frame0 = gid.y * FRAME_BLOCK;
     if (row0 >= rows || frame0 >= frames) {
         return;
     }
     let quads = layer.in_width / 4u;
-    let w_base = layer.w_ih / 4u + row0 * quads;
+    let w_lo = layer.w_ih / 4u + row0 * quads; // rows row0 .. row0 + 3
+    let w_hi = w_lo + 4u * quads; // rows row0 + 4 .. row0 + 7
     // Frames past the end read the last frame and are not stored.
     let last = frames - 1u;
-    let x0 = min(frame0, last) * quads;
+    let x0 = min(frame0 + 0u, last) * quads;
     let x1 = min(frame0 + 1u, last) * quads;
     let x2 = min(frame0 + 2u, last) * quads;
     let x3 = min(frame0 + 3u, last) * quads;
@@ -40,54 +43,94 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x5 = min(frame0 + 5u, last) * quads;
     let x6 = min(frame0 + 6u, last) * quads;
     let x7 = min(frame0 + 7u, last) * quads;
-    var acc0 = vec4<f32>(0.0); // frame0, rows row0..row0+3
-    var acc1 = vec4<f32>(0.0);
-    var acc2 = vec4<f32>(0.0);
-    var acc3 = vec4<f32>(0.0);
-    var acc4 = vec4<f32>(0.0);
-    var acc5 = vec4<f32>(0.0);
-    var acc6 = vec4<f32>(0.0);
-    var acc7 = vec4<f32>(0.0);
+    var lo0 = vec4<f32>(0.0); // frame0 + 0, rows row0 .. row0 + 3
+    var hi0 = vec4<f32>(0.0);
+    var lo1 = vec4<f32>(0.0);
+    var hi1 = vec4<f32>(0.0);
+    var lo2 = vec4<f32>(0.0);
+    var hi2 = vec4<f32>(0.0);
+    var lo3 = vec4<f32>(0.0);
+    var hi3 = vec4<f32>(0.0);
+    var lo4 = vec4<f32>(0.0);
+    var hi4 = vec4<f32>(0.0);
+    var lo5 = vec4<f32>(0.0);
+    var hi5 = vec4<f32>(0.0);
+    var lo6 = vec4<f32>(0.0);
+    var hi6 = vec4<f32>(0.0);
+    var lo7 = vec4<f32>(0.0);
+    var hi7 = vec4<f32>(0.0);
     for (var k = 0u; k < quads; k = k + 1u) {
-        let wm = mat4x4<f32>(
-            wq(w_base + k),
-            wq(w_base + quads + k),
-            wq(w_base + 2u * quads + k),
-            wq(w_base + 3u * quads + k),
+        let wm_lo = mat4x4<f32>(
+            wq(w_lo + k),
+            wq(w_lo + quads + k),
+            wq(w_lo + 2u * quads + k),
+            wq(w_lo + 3u * quads + k),
         );
-        // transpose(wm) * x = the four rows' dot products with x.
-        acc0 = acc0 + x[x0 + k] * wm;
-        acc1 = acc1 + x[x1 + k] * wm;
-        acc2 = acc2 + x[x2 + k] * wm;
-        acc3 = acc3 + x[x3 + k] * wm;
-        acc4 = acc4 + x[x4 + k] * wm;
-        acc5 = acc5 + x[x5 + k] * wm;
-        acc6 = acc6 + x[x6 + k] * wm;
-        acc7 = acc7 + x[x7 + k] * wm;
+        let wm_hi = mat4x4<f32>(
+            wq(w_hi + k),
+            wq(w_hi + quads + k),
+            wq(w_hi + 2u * quads + k),
+            wq(w_hi + 3u * quads + k),
+        );
+        // x * wm = transpose(wm) * x: the four rows' dot products with x.
+        let v0 = x[x0 + k];
+        lo0 = lo0 + v0 * wm_lo;
+        hi0 = hi0 + v0 * wm_hi;
+        let v1 = x[x1 + k];
+        lo1 = lo1 + v1 * wm_lo;
+        hi1 = hi1 + v1 * wm_hi;
+        let v2 = x[x2 + k];
+        lo2 = lo2 + v2 * wm_lo;
+        hi2 = hi2 + v2 * wm_hi;
+        let v3 = x[x3 + k];
+        lo3 = lo3 + v3 * wm_lo;
+        hi3 = hi3 + v3 * wm_hi;
+        let v4 = x[x4 + k];
+        lo4 = lo4 + v4 * wm_lo;
+        hi4 = hi4 + v4 * wm_hi;
+        let v5 = x[x5 + k];
+        lo5 = lo5 + v5 * wm_lo;
+        hi5 = hi5 + v5 * wm_hi;
+        let v6 = x[x6 + k];
+        lo6 = lo6 + v6 * wm_lo;
+        hi6 = hi6 + v6 * wm_hi;
+        let v7 = x[x7 + k];
+        lo7 = lo7 + v7 * wm_lo;
+        hi7 = hi7 + v7 * wm_hi;
     }
-    let bias = vec4<f32>(
+    let b_lo = vec4<f32>(
         w(layer.b_ih + row0),
         w(layer.b_ih + row0 + 1u),
         w(layer.b_ih + row0 + 2u),
         w(layer.b_ih + row0 + 3u),
     );
-    store(frame0, frames, rows, row0, acc0 + bias);
-    store(frame0 + 1u, frames, rows, row0, acc1 + bias);
-    store(frame0 + 2u, frames, rows, row0, acc2 + bias);
-    store(frame0 + 3u, frames, rows, row0, acc3 + bias);
-    store(frame0 + 4u, frames, rows, row0, acc4 + bias);
-    store(frame0 + 5u, frames, rows, row0, acc5 + bias);
-    store(frame0 + 6u, frames, rows, row0, acc6 + bias);
-    store(frame0 + 7u, frames, rows, row0, acc7 + bias);
+    let b_hi = vec4<f32>(
+        w(layer.b_ih + row0 + 4u),
+        w(layer.b_ih + row0 + 5u),
+        w(layer.b_ih + row0 + 6u),
+        w(layer.b_ih + row0 + 7u),
+    );
+    store(frame0 + 0u, frames, rows, row0, lo0 + b_lo, hi0 + b_hi);
+    store(frame0 + 1u, frames, rows, row0, lo1 + b_lo, hi1 + b_hi);
+    store(frame0 + 2u, frames, rows, row0, lo2 + b_lo, hi2 + b_hi);
+    store(frame0 + 3u, frames, rows, row0, lo3 + b_lo, hi3 + b_hi);
+    store(frame0 + 4u, frames, rows, row0, lo4 + b_lo, hi4 + b_hi);
+    store(frame0 + 5u, frames, rows, row0, lo5 + b_lo, hi5 + b_hi);
+    store(frame0 + 6u, frames, rows, row0, lo6 + b_lo, hi6 + b_hi);
+    store(frame0 + 7u, frames, rows, row0, lo7 + b_lo, hi7 + b_hi);
 }
 
-// Rows row0..row0+3 of `frame`, unless the frame is past the end.
-fn store(frame: u32, frames: u32, rows: u32, row0: u32, v: vec4<f32>) {
+// Rows row0 .. row0 + 7 of `frame`, unless the frame is past the end.
+fn store(frame: u32, frames: u32, rows: u32, row0: u32, lo: vec4<f32>, hi: vec4<f32>) {
     if (frame < frames) {
         let o = frame * rows + row0;
-        g[o] = v.x;
-        g[o + 1u] = v.y;
-        g[o + 2u] = v.z;
-        g[o + 3u] = v.w;
+        g[o] = lo.x;
+        g[o + 1u] = lo.y;
+        g[o + 2u] = lo.z;
+        g[o + 3u] = lo.w;
+        g[o + 4u] = hi.x;
+        g[o + 5u] = hi.y;
+        g[o + 6u] = hi.z;
+        g[o + 7u] = hi.w;
     }
 }

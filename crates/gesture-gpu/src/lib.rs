@@ -249,8 +249,8 @@ impl GpuGenerator {
                 entries: &entries,
             })
         };
-        // gru_project.wgsl: one invocation per 4 rows x 8 frames, 64 per workgroup.
-        let rows_groups = (6 * h / 4).div_ceil(64) as u32;
+        // gru_project.wgsl: one invocation per 8 rows x 8 frames, 64 per workgroup.
+        let rows_groups = (6 * h / 8).div_ceil(64) as u32;
         let mut stages = vec![Stage {
             bind_group: bind(&input_pipeline, &[&inputs, &x0]),
             pipeline: input_pipeline,
