@@ -14,12 +14,16 @@
 //! 5. - 7. the same three for GRU-2;
 //! 8. `generator_output.wgsl`: output MLP.
 //!
-//! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us and
-//! a `workgroupBarrier` much more than the arithmetic around it, so kernels are one invocation
-//! per output row with `vec4` loads, and barriers are used only where the data dependence
-//! demands (the recurrence: 2 per step; the LayerNorm reduction). The same kernels give real
-//! GPUs hundreds to thousands of invocations per dispatch. Batching multiplies the work per
-//! dispatch without adding dispatches.
+//! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us, a
+//! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load whose
+//! address is not a compile-time constant is a per-lane gather that costs more than the
+//! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
+//! gathers there), the projection computes 8 x 8 register blocks (16 loads per 256
+//! multiply-adds), the recurrence is generated with its dot products written out so each
+//! invocation's weights stay in named values for all 34 steps, and barriers are used only
+//! where the data dependence demands (the recurrence: 2 per step; the LayerNorm reduction).
+//! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
+//! Batching multiplies the work per dispatch without adding dispatches.
 
 mod device;
 mod error;

@@ -97,6 +97,9 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         model.manifest.chunk.chunk_frames,
         args.repeats
     );
+    if let Some(load) = load_average() {
+        println!("load average (1, 5, 15 min): {load}");
+    }
     println!(
         "{:<26} {:>12} {:>14}",
         "",
@@ -201,6 +204,18 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         &mut CpuGenerator::new(model.weights.clone()),
     )?;
     Ok(())
+}
+
+/// The system's load averages where the OS reports them (Linux): every figure here depends
+/// on what else the machine is running.
+fn load_average() -> Option<String> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    Some(
+        text.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(", "),
+    )
 }
 
 /// Time of each dispatch, as the difference of running the first k and the first k - 1.
