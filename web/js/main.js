@@ -4,8 +4,35 @@ import init, * as wasm from '../pkg/gesticulate.js';
 
 const boot = document.getElementById('boot');
 
+/// Fetches one of the large files that scripts/build-web.sh stores gzip-compressed as
+/// `url + '.gz'` (the wasm module, the model weights, the mannequin) and inflates it here, so
+/// the first load is small on any static host, whatever its compression settings. A server
+/// that sends the file with `Content-Encoding: gzip` has had the browser inflate it already:
+/// only bytes that start with gzip's magic number are inflated.
+async function fetchInflated(url) {
+  const res = await fetch(url + '.gz');
+  if (!res.ok) throw new Error(`${url}.gz: HTTP ${res.status} ${res.statusText}`);
+  const bytes = new Uint8Array(await res.arrayBuffer());
+  if (bytes[0] !== 0x1f || bytes[1] !== 0x8b) return bytes;
+  if (typeof DecompressionStream === 'undefined') {
+    throw new Error('this browser cannot inflate gzip (DecompressionStream); please use a current browser');
+  }
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream('gzip'));
+  return new Uint8Array(await new Response(stream).arrayBuffer());
+}
+
+/// A `blob:` address of the inflated file, for the wasm side to fetch like any other.
+async function inflatedUrl(url) {
+  return URL.createObjectURL(new Blob([await fetchInflated(url)]));
+}
+
 async function main() {
-  await init();
+  const [module, weightsUrl, avatarUrl] = await Promise.all([
+    fetchInflated('pkg/gesticulate_bg.wasm'),
+    inflatedUrl('model/default.safetensors'),
+    inflatedUrl('avatar/mannequin.glb'),
+  ]);
+  await init({ module_or_path: module });
   const canvas = document.getElementById('gesticulate-canvas');
   // wgpu does not see the WebGPU adapter's description; the page shows it and uses it to spot
   // software renderers (SwiftShader), where the avatar is drawn at a lower resolution.
@@ -17,7 +44,9 @@ async function main() {
   } catch (e) {
     adapterInfo = '';
   }
-  await wasm.start(canvas, 'model/default.json', 'model/default.safetensors', 'avatar/mannequin.glb', adapterInfo);
+  await wasm.start(canvas, 'model/default.json', weightsUrl, avatarUrl, adapterInfo);
+  URL.revokeObjectURL(weightsUrl);
+  URL.revokeObjectURL(avatarUrl);
   boot.remove();
   // Every function returns a promise that rejects with a readable Error on failure.
   window.gesticulate = {
