@@ -42,7 +42,7 @@ struct Dims {
     in_audio: u32,
     in_z: u32,
     in_seed: u32,
-    _pad0: u32,
+    seed_frames: u32,
 }
 
 struct Layer {

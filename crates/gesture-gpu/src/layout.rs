@@ -9,6 +9,7 @@
 //! the WGSL structs of the same names (a test checks the shaders agree with each other).
 
 use bytemuck::{Pod, Zeroable};
+use gesture_model::manifest::Architecture;
 use gesture_model::weights::{BiGru, GeneratorWeights};
 
 use crate::error::GpuError;
@@ -58,7 +59,7 @@ pub struct Dims {
     pub in_audio: u32,
     pub in_z: u32,
     pub in_seed: u32,
-    pub _pad0: u32,
+    pub seed_frames: u32,
 }
 
 /// The `Layer` uniform of one bi-GRU layer and the LayerNorm after it.
@@ -131,6 +132,13 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
         a.pose_dim,
         a.audio_hidden + a.noise_hidden,
     ];
+    if !(a.audio_out + a.noise_out).is_multiple_of(4) || !a.pose_dim.is_multiple_of(4) {
+        return Err(GpuError::Unsupported(format!(
+            "audio_out + noise_out ({}) and pose_dim ({}) must be multiples of 4",
+            a.audio_out + a.noise_out,
+            a.pose_dim
+        )));
+    }
     if widest.iter().any(|&w| w > MAX_HIDDEN) {
         return Err(GpuError::Unsupported(format!(
             "layers wider than {MAX_HIDDEN}"
@@ -157,6 +165,7 @@ pub fn pack(w: &GeneratorWeights, max_batch: usize) -> Result<PackedWeights, Gpu
         gru_in: a.gru_input() as u32,
         hidden: a.gru_hidden as u32,
         out_hidden: a.out_hidden as u32,
+        seed_frames: a.seed_frames as u32,
         ..Dims::default()
     };
     dims.a1_w = push(&mut data, &w.audio1.weight);
@@ -175,7 +184,7 @@ pub fn pack(w: &GeneratorWeights, max_batch: usize) -> Result<PackedWeights, Gpu
         pack_layer(&mut data, &w.gru1, &w.norm1.gamma, &w.norm1.beta),
         pack_layer(&mut data, &w.gru2, &w.norm2.gamma, &w.norm2.beta),
     ];
-    let inputs = input_layout(w, max_batch);
+    let inputs = input_layout(a, max_batch);
     dims.in_audio = inputs.audio as u32;
     dims.in_z = inputs.z as u32;
     dims.in_seed = inputs.seed as u32;
@@ -191,8 +200,8 @@ pub struct InputLayout {
     pub len: usize,
 }
 
-pub fn input_layout(w: &GeneratorWeights, max_batch: usize) -> InputLayout {
-    let a = &w.arch;
+/// Where the inputs of `max_batch` chunks go in the inputs buffer.
+pub fn input_layout(a: &Architecture, max_batch: usize) -> InputLayout {
     let audio = 0;
     let z = (max_batch * a.chunk_frames * a.audio_dim).next_multiple_of(4);
     let seed = z + (max_batch * a.noise_dim).next_multiple_of(4);

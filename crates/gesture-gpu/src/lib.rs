@@ -24,23 +24,32 @@
 //! where the data dependence demands (the recurrence: 2 per step; the LayerNorm reduction).
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
+//!
+//! A file's chunks are chained through their seed poses, so they cannot be one batch;
+//! [`GpuGenerator::run_sequence`] runs them in one submission instead, the input MLPs and
+//! GRU-1 projections of all chunks batched up front and only a small seed-pose term
+//! (`gru_seed.wgsl`) plus dispatches 3 to 8 per chunk (see the `sequence` module).
 
 mod device;
 mod error;
 pub mod layout;
 pub mod recurrent;
+mod sequence;
 
 use std::sync::mpsc;
 
 use gesture_model::generator::check_input;
 use gesture_model::manifest::Architecture;
 use gesture_model::weights::GeneratorWeights;
-use gesture_model::{ChunkGenerator, ChunkInput, ModelError};
+use gesture_model::{ChunkGenerator, ChunkInput, ModelError, SequenceChunk};
 use wgpu::util::DeviceExt;
 
 pub use device::{headless_device, HeadlessDevice};
 pub use error::GpuError;
 use layout::{input_layout, pack, Dims, InputLayout};
+pub use sequence::{
+    SEQUENCE_DISPATCHES_PER_CHUNK, SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
+};
 
 /// Compute dispatches per batch of chunks (whatever the batch size).
 pub const DISPATCHES_PER_BATCH: u32 = 8;
@@ -60,12 +69,14 @@ pub mod shaders {
     pub const PROJECT: &str = with_common!("gru_project.wgsl");
     pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
     pub const OUTPUT: &str = with_common!("generator_output.wgsl");
+    pub const SEED: &str = with_common!("gru_seed.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 4] = [
+    pub const ALL: [(&str, &str); 5] = [
         ("generator_input.wgsl", INPUT),
         ("gru_project.wgsl", PROJECT),
         ("layer_norm.wgsl", LAYER_NORM),
         ("generator_output.wgsl", OUTPUT),
+        ("gru_seed.wgsl", SEED),
     ];
     /// The prelude alone.
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
@@ -96,10 +107,53 @@ pub struct GpuGenerator {
     dims: Dims,
     inputs_layout: InputLayout,
     dims_buffer: wgpu::Buffer,
+    weight_view: wgpu::TextureView,
+    layer_buffers: [wgpu::Buffer; 2],
     inputs: wgpu::Buffer,
+    /// GRU input projections of the current batch (both layers in turn).
+    g: wgpu::Buffer,
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
+    /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
+    seed_pipeline: wgpu::ComputePipeline,
+    sequence: Option<sequence::SequenceResources>,
+}
+
+/// A bind group for a generator kernel: binding 0 the dims uniform, 1 the weight texture,
+/// then `buffers` from binding 2 on.
+fn bind_group(
+    device: &wgpu::Device,
+    pipeline: &wgpu::ComputePipeline,
+    dims: &wgpu::Buffer,
+    weight_view: &wgpu::TextureView,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let layout = pipeline.get_bind_group_layout(0);
+    let mut entries = vec![
+        wgpu::BindGroupEntry {
+            binding: 0,
+            resource: dims.as_entire_binding(),
+        },
+        wgpu::BindGroupEntry {
+            binding: 1,
+            resource: wgpu::BindingResource::TextureView(weight_view),
+        },
+    ];
+    entries.extend(
+        buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32 + 2,
+                resource: b.as_entire_binding(),
+            }),
+    );
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &layout,
+        entries: &entries,
+    })
 }
 
 fn storage(
@@ -185,16 +239,26 @@ impl GpuGenerator {
         let layer_buffers = packed
             .layers
             .map(|l| uniform("generator layer", bytemuck::bytes_of(&l)));
-        let inputs_layout = input_layout(weights, max_batch);
+        let inputs_layout = input_layout(a, max_batch);
         let copy_dst = wgpu::BufferUsages::COPY_DST;
         let none = wgpu::BufferUsages::empty();
         let inputs = storage(device, "generator inputs", inputs_layout.len, copy_dst);
         let x0 = storage(device, "gru1 input", max_batch * t * a.gru_input(), none);
-        let g = storage(device, "gru input projections", max_batch * t * 6 * h, none);
+        let g = storage(
+            device,
+            "gru input projections",
+            max_batch * t * 6 * h,
+            copy_dst,
+        );
         let hid = storage(device, "gru outputs", max_batch * 2 * t * h, none);
         let xn = storage(device, "normalised gru outputs", max_batch * t * h, none);
         let pose_floats = max_batch * t * a.pose_dim;
-        let poses = storage(device, "poses", pose_floats, wgpu::BufferUsages::COPY_SRC);
+        let poses = storage(
+            device,
+            "poses",
+            pose_floats,
+            wgpu::BufferUsages::COPY_SRC | copy_dst,
+        );
         let staging = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("poses readback"),
             size: (pose_floats * 4) as u64,
@@ -224,34 +288,10 @@ impl GpuGenerator {
         let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h));
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
+        let seed_pipeline = pipeline("gru_seed", shaders::SEED);
 
-        // Bindings: 0 the dims uniform, 1 the weight texture, then `buffers`.
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
-            let layout = pipeline.get_bind_group_layout(0);
-            let mut entries = vec![
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: dims_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&weight_view),
-                },
-            ];
-            entries.extend(
-                buffers
-                    .iter()
-                    .enumerate()
-                    .map(|(i, b)| wgpu::BindGroupEntry {
-                        binding: i as u32 + 2,
-                        resource: b.as_entire_binding(),
-                    }),
-            );
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &layout,
-                entries: &entries,
-            })
+            bind_group(device, pipeline, &dims_buffer, &weight_view, buffers)
         };
         // gru_project.wgsl: one invocation per 8 rows x 8 frames, 64 per workgroup.
         let rows_groups = (6 * h / 8).div_ceil(64) as u32;
@@ -301,10 +341,15 @@ impl GpuGenerator {
             dims: packed.dims,
             inputs_layout,
             dims_buffer,
+            weight_view,
+            layer_buffers,
             inputs,
+            g,
             poses,
             staging,
             stages,
+            seed_pipeline,
+            sequence: None,
         })
     }
 
@@ -447,11 +492,30 @@ impl GpuGenerator {
     }
 }
 
+fn model_error(e: GpuError) -> ModelError {
+    match e {
+        GpuError::Model(m) => m,
+        other => ModelError::Backend(other.to_string()),
+    }
+}
+
 impl ChunkGenerator for GpuGenerator {
     fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError> {
-        self.run(inputs).map_err(|e| match e {
-            GpuError::Model(m) => m,
-            other => ModelError::Backend(other.to_string()),
-        })
+        self.run(inputs).map_err(model_error)
+    }
+
+    fn generate_sequence(
+        &mut self,
+        first_seed: &[f32],
+        chunks: &[SequenceChunk],
+        seed_frames: usize,
+    ) -> Result<Vec<Vec<f32>>, ModelError> {
+        if seed_frames != self.arch.seed_frames {
+            return Err(ModelError::input(
+                "seed_frames",
+                format!("is {seed_frames}, the model's is {}", self.arch.seed_frames),
+            ));
+        }
+        self.run_sequence(first_seed, chunks).map_err(model_error)
     }
 }

@@ -6,10 +6,10 @@
 
 use std::path::PathBuf;
 
-use gesture_gpu::{headless_device, GpuGenerator, HeadlessDevice};
+use gesture_gpu::{headless_device, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS};
 use gesture_model::golden::Golden;
 use gesture_model::noise::chunk_noise;
-use gesture_model::{ChunkInput, CpuGenerator, Model};
+use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, SequenceChunk};
 
 /// Largest allowed |GPU - reference| per element, normalised units.
 const GPU_TOLERANCE: f32 = 1e-4;
@@ -177,4 +177,72 @@ fn bad_input_is_an_error() {
     let mut nan = inputs(&model, 1);
     nan[0].audio[5] = f32::NAN;
     assert!(generator.run(&nan).is_err());
+}
+
+/// A chained sequence of `count` chunks: varied audio and noise, deterministic in `k`.
+fn sequence(model: &Model, count: usize) -> Vec<SequenceChunk> {
+    let a = model.manifest.architecture;
+    (0..count as u64)
+        .map(|k| SequenceChunk {
+            audio: chunk_noise(400 + k, 0, a.chunk_frames * a.audio_dim),
+            z: chunk_noise(500 + k, 0, a.noise_dim),
+        })
+        .collect()
+}
+
+/// `run_sequence` against the CPU reference run chunk by chunk (the trait's default chain).
+fn check_sequence_against_reference(model: &Model, count: usize, seeded: bool) {
+    let Some(gpu) = device() else { return };
+    let a = model.manifest.architecture;
+    let mut first_seed = vec![0.0f32; a.chunk_frames * a.pose_dim];
+    if seeded {
+        let n = a.seed_frames * a.pose_dim;
+        first_seed[..n].copy_from_slice(&chunk_noise(600, 0, n));
+    }
+    let chunks = sequence(model, count);
+    let mut cpu = CpuGenerator::new(model.weights.clone());
+    let want = cpu
+        .generate_sequence(&first_seed, &chunks, a.seed_frames)
+        .expect("valid");
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 1).expect("supported");
+    let got = generator.run_sequence(&first_seed, &chunks).expect("runs");
+    let diff = max_diff(&got, &want);
+    eprintln!("sequence of {count} (seeded {seeded}): max |GPU - CPU| = {diff:e}");
+    assert!(
+        diff <= GPU_TOLERANCE,
+        "GPU sequence differs from the CPU reference by {diff}"
+    );
+    // The ordinary path still works after the sequence path ran (they share buffers).
+    check_against_reference(model, 1, 1);
+}
+
+#[test]
+fn tiny_sequence_over_two_segments_matches_reference() {
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    check_sequence_against_reference(&model, SEQUENCE_SEGMENT_CHUNKS + 6, true);
+}
+
+#[test]
+fn bundled_sequence_matches_reference() {
+    let model = Model::bundled().expect("bundled model");
+    check_sequence_against_reference(&model, 12, false);
+    check_sequence_against_reference(&model, 3, true);
+}
+
+#[test]
+fn sequence_rejects_bad_input_and_accepts_none() {
+    let Some(gpu) = device() else { return };
+    let model = Model::load(&data("tiny.json")).expect("tiny model");
+    let a = model.manifest.architecture;
+    let mut generator =
+        GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 1).expect("supported");
+    let seed = vec![0.0f32; a.chunk_frames * a.pose_dim];
+    assert!(generator.run_sequence(&seed, &[]).expect("runs").is_empty());
+    let mut bad = sequence(&model, 2);
+    bad[1].z.pop();
+    assert!(generator.run_sequence(&seed, &bad).is_err());
+    assert!(generator
+        .run_sequence(&seed[1..], &sequence(&model, 1))
+        .is_err());
 }

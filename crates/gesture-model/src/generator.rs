@@ -26,10 +26,59 @@ pub struct ChunkInput {
     pub seed: Vec<f32>,
 }
 
+/// Normalised inputs of one chunk of a sequence, whose seed poses are the previous chunk's
+/// output (see [`ChunkGenerator::generate_sequence`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SequenceChunk {
+    /// `frames x audio_dim` normalised audio features.
+    pub audio: Vec<f32>,
+    /// `noise_dim` noise values.
+    pub z: Vec<f32>,
+}
+
 /// Anything that turns a batch of chunk inputs into normalised poses (CPU or GPU).
 pub trait ChunkGenerator {
     /// One `frames x 36` output per input, in order.
     fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError>;
+
+    /// Outputs of consecutive chunks of one sequence (a file): chunk 0 is seeded with
+    /// `first_seed` (`frames x 36`, zero after the seed frames), chunk `k > 0` with chunk
+    /// `k - 1`'s raw output frames `frames - seed_frames ..` ([`next_seed`]), as chunked
+    /// synthesis does it. The default runs the chunks one at a time through
+    /// [`ChunkGenerator::generate`]; a GPU generator can keep the whole chain on the device.
+    fn generate_sequence(
+        &mut self,
+        first_seed: &[f32],
+        chunks: &[SequenceChunk],
+        seed_frames: usize,
+    ) -> Result<Vec<Vec<f32>>, ModelError> {
+        let mut seed = first_seed.to_vec();
+        let mut outputs = Vec::with_capacity(chunks.len());
+        for chunk in chunks {
+            let input = ChunkInput {
+                audio: chunk.audio.clone(),
+                z: chunk.z.clone(),
+                seed: seed.clone(),
+            };
+            let out = self
+                .generate(std::slice::from_ref(&input))?
+                .pop()
+                .ok_or_else(|| ModelError::input("generator output", "is empty"))?;
+            next_seed(&out, &mut seed, seed_frames);
+            outputs.push(out);
+        }
+        Ok(outputs)
+    }
+}
+
+/// The seed poses a chunk's output `out` (`frames x 36`) gives the next chunk: its last
+/// `seed_frames` frames, raw (before any cross-fade), at the start of `seed` and zero after.
+pub fn next_seed(out: &[f32], seed: &mut [f32], seed_frames: usize) {
+    let pose_dim = crate::skeleton::POSE_DIM;
+    let frames = out.len() / pose_dim;
+    let start = frames.saturating_sub(seed_frames) * pose_dim;
+    seed.fill(0.0);
+    seed[..out.len() - start].copy_from_slice(&out[start..]);
 }
 
 fn leaky(x: f32) -> f32 {

@@ -24,7 +24,7 @@ pub mod synth;
 pub mod weights;
 
 pub use error::ModelError;
-pub use generator::{ChunkGenerator, ChunkInput, CpuGenerator};
+pub use generator::{ChunkGenerator, ChunkInput, CpuGenerator, SequenceChunk};
 pub use manifest::Manifest;
 pub use model::Model;
 

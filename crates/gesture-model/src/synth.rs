@@ -7,14 +7,15 @@
 //! repeated and the motion is cut to the audio's length. Then the motion is de-normalised with
 //! the manifest's statistics and optionally smoothed.
 //!
-//! Several seeds for the same audio run as one batch per chunk index, so a GPU generator sees
-//! `B = seeds.len()` chunks per call.
+//! One seed runs as one chained sequence ([`ChunkGenerator::generate_sequence`]: a GPU generator
+//! keeps the chain of seeds on the device); several seeds for the same audio run as one batch
+//! per chunk index, so a GPU generator sees `B = seeds.len()` chunks per call.
 
 use glam::{Quat, Vec3};
 
 use crate::error::ModelError;
 use crate::filter::{lowpass_frames, CausalSmoother};
-use crate::generator::{ChunkGenerator, ChunkInput};
+use crate::generator::{ChunkGenerator, ChunkInput, SequenceChunk};
 use crate::manifest::Manifest;
 use crate::noise::chunk_noise;
 use crate::rotation::rotvec_to_quat;
@@ -132,28 +133,59 @@ pub fn synthesize(
     let chunks = chunk_count(frames, chunk, hop);
     let mut timelines = vec![vec![[0.0f32; POSE_DIM]; (chunks - 1) * hop + chunk]; seeds.len()];
     let mut seed_poses = vec![vec![0.0f32; chunk * POSE_DIM]; seeds.len()];
-    for k in 0..chunks {
-        let window: Vec<f32> = (0..chunk)
+    let window = |k: usize| -> Vec<f32> {
+        (0..chunk)
             .flat_map(|t| {
                 let src = (k * hop + t).min(frames - 1);
                 audio[src * f..(src + 1) * f].iter().copied()
             })
-            .collect();
-        let inputs: Vec<ChunkInput> = seeds
-            .iter()
-            .zip(&seed_poses)
-            .map(|(&seed, poses)| ChunkInput {
-                audio: window.clone(),
-                z: chunk_noise(seed, k as u64, arch.noise_dim),
-                seed: poses.clone(),
-            })
-            .collect();
-        let outputs = generator.generate(&inputs)?;
-        if outputs.len() != seeds.len() || outputs.iter().any(|o| o.len() != chunk * POSE_DIM) {
+            .collect()
+    };
+    let check = |outputs: &[Vec<f32>], want: usize| {
+        if outputs.len() != want || outputs.iter().any(|o| o.len() != chunk * POSE_DIM) {
             return Err(ModelError::input("generator output", "has the wrong size"));
         }
-        for ((timeline, out), poses) in timelines.iter_mut().zip(&outputs).zip(&mut seed_poses) {
-            place_chunk(timeline, out, poses, k, hop, seed_frames);
+        Ok(())
+    };
+    if let [seed] = seeds {
+        // One sequence: the generator gets the whole chain at once (a GPU keeps it on the
+        // device); the seeds it derives are the ones `place_chunk` would write.
+        let sequence: Vec<SequenceChunk> = (0..chunks)
+            .map(|k| SequenceChunk {
+                audio: window(k),
+                z: chunk_noise(*seed, k as u64, arch.noise_dim),
+            })
+            .collect();
+        let outputs = generator.generate_sequence(&seed_poses[0], &sequence, seed_frames)?;
+        check(&outputs, chunks)?;
+        for (k, out) in outputs.iter().enumerate() {
+            place_chunk(
+                &mut timelines[0],
+                out,
+                &mut seed_poses[0],
+                k,
+                hop,
+                seed_frames,
+            );
+        }
+    } else {
+        for k in 0..chunks {
+            let window = window(k);
+            let inputs: Vec<ChunkInput> = seeds
+                .iter()
+                .zip(&seed_poses)
+                .map(|(&seed, poses)| ChunkInput {
+                    audio: window.clone(),
+                    z: chunk_noise(seed, k as u64, arch.noise_dim),
+                    seed: poses.clone(),
+                })
+                .collect();
+            let outputs = generator.generate(&inputs)?;
+            check(&outputs, seeds.len())?;
+            for ((timeline, out), poses) in timelines.iter_mut().zip(&outputs).zip(&mut seed_poses)
+            {
+                place_chunk(timeline, out, poses, k, hop, seed_frames);
+            }
         }
     }
     let (mean, std) = (&manifest.motion.mean, &manifest.motion.std);

@@ -2,8 +2,9 @@
 //!
 //! All in one run on the same machine and the same weights: per-chunk latency at batch 1,
 //! throughput at batch `--batch` (default 16), the CPU reference (one thread), and PyTorch on
-//! CPU through the trainer's Python environment; then a whole `--file-s` second file chunk by
-//! chunk, as `gesticulate synth` does it.
+//! CPU through the trainer's Python environment; then a whole `--file-s` second file as
+//! `gesticulate synth` does it (on the GPU one chained sequence, `GpuGenerator::run_sequence`;
+//! also one submission per chunk, for comparison).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,10 +12,13 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use gesture_gpu::{headless_device, GpuGenerator, DISPATCHES_PER_BATCH};
+use gesture_gpu::{
+    headless_device, GpuGenerator, DISPATCHES_PER_BATCH, SEQUENCE_DISPATCHES_PER_CHUNK,
+    SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
+};
 use gesture_model::noise::chunk_noise;
 use gesture_model::synth::{chunk_count, synthesize, Smoothing};
-use gesture_model::{ChunkInput, CpuGenerator, Model};
+use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, ModelError};
 
 /// Benchmark the generator: WGSL on the adapter found, CPU reference, PyTorch CPU.
 ///
@@ -44,6 +48,9 @@ pub struct BenchGeneratorArgs {
     #[arg(long)]
     pub stages: bool,
 }
+
+/// Timed repetitions of each whole-file measurement (the median is printed).
+const FILE_REPEATS: usize = 3;
 
 const BUNDLED_MANIFEST: &str = "crates/gesture-model/assets/default.json";
 
@@ -182,10 +189,11 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         model.manifest.chunk.hop_frames,
     );
     let smoothing = Smoothing::ZeroPhase { cutoff_hz: 2.5 };
-    let file_row = |name: &str, generator: &mut dyn gesture_model::ChunkGenerator| -> Result<()> {
-        let start = Instant::now();
-        synthesize(&model.manifest, generator, &features, &[0], smoothing)?;
-        let s = start.elapsed().as_secs_f64();
+    let file_row = |name: &str, generator: &mut dyn ChunkGenerator| -> Result<()> {
+        let s = median_s(FILE_REPEATS, || {
+            synthesize(&model.manifest, &mut *generator, &features, &[0], smoothing)?;
+            Ok(())
+        })?;
         println!(
             "{name:<26} {:.3} s for a {:.0} s file ({chunks} chunks, {:.0}x real time)",
             s,
@@ -197,13 +205,32 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
     if let Ok(d) = &device {
         let mut gpu = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
         gpu.run(&one)?;
-        file_row("whole file, GPU", &mut gpu)?;
+        // Warm-up of the sequence path: its buffers are created on first use.
+        synthesize(&model.manifest, &mut gpu, &features[..1], &[0], smoothing)?;
+        println!(
+            "whole file on the GPU as one chained sequence: {SEQUENCE_DISPATCHES_PER_SEGMENT} \
+             dispatches up front per {SEQUENCE_SEGMENT_CHUNKS} chunks, \
+             {SEQUENCE_DISPATCHES_PER_CHUNK} per chunk"
+        );
+        file_row("whole file, GPU sequence", &mut gpu)?;
+        file_row("whole file, GPU per chunk", &mut ChunkByChunk(&mut gpu))?;
     }
     file_row(
         "whole file, CPU reference",
         &mut CpuGenerator::new(model.weights.clone()),
     )?;
     Ok(())
+}
+
+/// A generator seen only through [`ChunkGenerator::generate`], so a sequence runs one chunk
+/// (one submission and read-back) at a time: the path before the sequence kernels, for
+/// comparison.
+struct ChunkByChunk<'a>(&'a mut GpuGenerator);
+
+impl ChunkGenerator for ChunkByChunk<'_> {
+    fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError> {
+        self.0.generate(inputs)
+    }
 }
 
 /// The system's load averages where the OS reports them (Linux): every figure here depends
