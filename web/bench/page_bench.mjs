@@ -1,18 +1,20 @@
-// Figures for the closing note, printed (not asserted): first-load size of web/dist, time to
-// the first animated frame, fps and p95 frame time at 960x540 in headless Chromium, generator
-// ms per chunk in the page, mic-to-motion latency. Run after scripts/build-web.sh:
-//   node web/bench/page_bench.mjs
+// Figures for the closing note, printed (not asserted): first-load size of web/dist (raw and
+// gzip), then for the WebGPU path and the WebGL2 + CPU-generator path: time to the first
+// animated frame, fps and p95 frame time at 960x540 in headless Chromium, generator ms per
+// chunk in the page, mic-to-motion latency. Run after scripts/build-web.sh:
+//   node web/bench/page_bench.mjs [webgpu|webgl2|both]
 import fs from 'node:fs';
 import path from 'node:path';
+import zlib from 'node:zlib';
 import { DIST, dataFile, serve, launch, openPage, status, waitForStatus } from '../tests/harness.mjs';
 
-function sizeOf(dir) {
-  let total = 0;
-  for (const entry of fs.readdirSync(dir, { withFileTypes: true })) {
+const SPEECH = 'speech/reading_short.wav';
+
+function filesOf(dir) {
+  return fs.readdirSync(dir, { withFileTypes: true }).flatMap((entry) => {
     const p = path.join(dir, entry.name);
-    total += entry.isDirectory() ? sizeOf(p) : fs.statSync(p).size;
-  }
-  return total;
+    return entry.isDirectory() ? filesOf(p) : [p];
+  });
 }
 
 async function fpsOver(page, ms) {
@@ -24,37 +26,75 @@ async function fpsOver(page, ms) {
 }
 
 const mb = (n) => (n / 1e6).toFixed(2) + ' MB';
-console.log(`web/dist total: ${mb(sizeOf(DIST))} (wasm ${mb(fs.statSync(path.join(DIST, 'pkg', 'gesticulate_bg.wasm')).size)})`);
 
-const speech = dataFile('speech/reading_short.wav');
-const server = await serve();
-const browser = await launch({ webgpu: true, fakeMic: speech });
-try {
-  const { page, t0 } = await openPage(browser.context, server.url);
-  const first = await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
-  console.log(`time to first animated frame: ${first.first_frame_ms.toFixed(0)} ms after navigation (${Date.now() - t0} ms wall in the test)`);
-  await waitForStatus(page, (s) => s.gpu_check_max_diff !== null || s.notice, 60_000, 'generator ready');
-  await page.waitForTimeout(2000);
-  const idle = await fpsOver(page, 5000);
-  console.log(`idle: ${idle.fps.toFixed(1)} fps, p95 frame ${idle.p95?.toFixed(1)} ms (960x540 viewport)`);
-  if (speech) {
+/// Sizes as stored (the first load: build-web.sh keeps the large files gzipped) and, for the
+/// .gz files, inflated in the browser; plus what a server's own gzip would make of the rest.
+function reportSize() {
+  let stored = 0;
+  let gz = 0;
+  let inflated = 0;
+  for (const file of filesOf(DIST).sort()) {
+    const bytes = fs.readFileSync(file);
+    const packed = file.endsWith('.gz');
+    const g = packed ? bytes.length : zlib.gzipSync(bytes, { level: 9 }).length;
+    const full = packed ? zlib.gunzipSync(bytes).length : bytes.length;
+    stored += bytes.length;
+    gz += g;
+    inflated += full;
+    const note = packed ? `(inflates to ${mb(full)})` : `(${mb(g)} with server gzip)`;
+    console.log(`  ${path.relative(DIST, file).padEnd(32)} ${mb(bytes.length).padStart(9)} ${note}`);
+  }
+  console.log(`web/dist first load: ${mb(stored)} as stored, ${mb(gz)} with server gzip on the rest; ${mb(inflated)} inflated in the browser`);
+}
+
+async function benchPath(name, webgpu) {
+  const speech = dataFile(SPEECH);
+  const server = await serve();
+  const browser = await launch({ webgpu, fakeMic: speech });
+  try {
+    const { page, t0 } = await openPage(browser.context, server.url);
+    const first = await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
+    const ready = await waitForStatus(page, (s) => s.gpu_check_max_diff !== null || s.notice, 60_000, 'generator ready');
+    console.log(`[${name}] backend ${ready.backend}, adapter ${ready.adapter}, generator ${ready.generator}, render scale ${ready.render_scale}`);
+    console.log(`[${name}] time to first animated frame: ${first.first_frame_ms.toFixed(0)} ms after navigation (${Date.now() - t0} ms wall in the bench)`);
+    await page.waitForTimeout(2000);
+    const idle = await fpsOver(page, 5000);
+    console.log(`[${name}] idle: ${idle.fps.toFixed(1)} fps, p95 frame ${idle.p95?.toFixed(1)} ms (960x540 viewport)`);
+    if (!speech) {
+      console.log(`[${name}] ../shared/data/${SPEECH} missing: file and mic figures skipped`);
+      return;
+    }
     const t = Date.now();
-    await page.evaluate((u) => window.gesticulate.loadAudio(u), '__data/speech/reading_short.wav');
+    await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
     const s = await status(page);
-    console.log(`file (8.3 s): decoded + analysed + generated in ${Date.now() - t} ms, ${s.take.frames} frames, last chunk ${s.last_generator_ms.toFixed(1)} ms on ${s.generator}`);
+    console.log(`[${name}] file (${(s.take.frames / 20).toFixed(1)} s): decoded + analysed + generated in ${Date.now() - t} ms, ${s.chunks_generated} chunks, last chunk ${s.last_generator_ms.toFixed(1)} ms on ${s.generator}`);
     const playing = await fpsOver(page, 4000);
-    console.log(`file playing: ${playing.fps.toFixed(1)} fps, p95 frame ${playing.p95?.toFixed(1)} ms`);
+    console.log(`[${name}] file playing: ${playing.fps.toFixed(1)} fps, p95 frame ${playing.p95?.toFixed(1)} ms`);
     await page.evaluate(() => window.gesticulate.startMic());
     const m0 = Date.now();
     await waitForStatus(page, (st) => st.live_motion_frames > 0, 20_000, 'live motion');
-    console.log(`mic: first live motion ${Date.now() - m0} ms after startMic`);
-    await page.waitForTimeout(5000);
+    console.log(`[${name}] mic: first live motion ${Date.now() - m0} ms after startMic`);
+    await page.waitForTimeout(6000);
+    const latencies = [];
+    for (let i = 0; i < 10; i += 1) {
+      const st = await status(page);
+      if (st.latency_s !== null) latencies.push(st.latency_s);
+      await page.waitForTimeout(300);
+    }
     const live = await status(page);
-    console.log(`mic: generator ${live.last_generator_ms.toFixed(1)} ms per chunk, voice-to-motion latency ${live.latency_s?.toFixed(2)} s, ${live.fps.toFixed(1)} fps`);
-  } else {
-    console.log('../shared/data/speech missing: file and mic figures skipped');
+    const mean = latencies.reduce((a, b) => a + b, 0) / Math.max(1, latencies.length);
+    console.log(`[${name}] mic: generator ${live.last_generator_ms.toFixed(1)} ms per chunk, voice-to-motion latency ${mean.toFixed(2)} s (mean of ${latencies.length} samples, ${Math.min(...latencies).toFixed(2)}..${Math.max(...latencies).toFixed(2)}), ${live.fps.toFixed(1)} fps, p95 ${live.frame_ms_p95?.toFixed(1)} ms`);
+  } finally {
+    await browser.close();
+    await server.close();
   }
-} finally {
-  await browser.close();
-  await server.close();
 }
+
+const which = process.argv[2] || 'both';
+if (!['webgpu', 'webgl2', 'both'].includes(which)) {
+  console.error(`usage: node web/bench/page_bench.mjs [webgpu|webgl2|both], not ${which}`);
+  process.exit(2);
+}
+reportSize();
+if (which !== 'webgl2') await benchPath('WebGPU', true);
+if (which !== 'webgpu') await benchPath('WebGL2', false);
