@@ -8,8 +8,8 @@
 // of rows per dispatch. Only the GRU recurrence (one workgroup per chunk and direction) and the
 // LayerNorm reduction use barriers, where the data dependence leaves no other choice.
 //
-// All weights live in one storage buffer of vec4 (every tensor starts on a 4-float boundary);
-// offsets, in floats, come in the uniform. Here one workgroup handles one frame: its first
+// All weights live in one rgba32float texture (generator_common.wgsl; every tensor starts on a
+// 4-float boundary); offsets, in floats, come in the uniform. Here one workgroup handles one frame: its first
 // invocations compute the hidden layers of the audio and noise MLPs (64 + 64 values) into
 // workgroup memory, one barrier, then every invocation computes elements of x0 from them
 // (vec4 rows). The noise MLP is recomputed per frame: cheaper than another dispatch.

@@ -7,7 +7,8 @@
 //! in one submission of [`DISPATCHES_PER_BATCH`] dispatches:
 //!
 //! 1. `generator_input.wgsl`: audio and noise MLPs and the seed poses into GRU-1 input frames;
-//! 2. `gru_project.wgsl`: GRU-1 input projections of all frames and both directions;
+//! 2. the GRU-1 input projections of all frames and both directions ([`project`], generated
+//!    for the layer's input width);
 //! 3. the GRU-1 recurrence ([`recurrent`], generated for the hidden width), one workgroup per
 //!    (direction, chunk);
 //! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
@@ -19,8 +20,9 @@
 //! address is not a compile-time constant is a per-lane gather that costs more than the
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
 //! gathers there), the projection computes 8 x 8 register blocks (16 loads per 256
-//! multiply-adds), the recurrence is generated with its dot products written out so each
-//! invocation's weights stay in named values for all 34 steps, and barriers are used only
+//! multiply-adds) with its input frames in workgroup memory read at constant addresses (the
+//! kernel is generated with its loop written out), the recurrence is generated with its dot
+//! products written out so each invocation's weights stay in named values for all 34 steps, and barriers are used only
 //! where the data dependence demands (the recurrence: 2 per step; the LayerNorm reduction).
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
@@ -33,6 +35,7 @@
 mod device;
 mod error;
 pub mod layout;
+pub mod project;
 pub mod recurrent;
 mod sequence;
 
@@ -66,20 +69,24 @@ pub mod shaders {
         };
     }
     pub const INPUT: &str = with_common!("generator_input.wgsl");
-    pub const PROJECT: &str = with_common!("gru_project.wgsl");
     pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
     pub const OUTPUT: &str = with_common!("generator_output.wgsl");
     pub const SEED: &str = with_common!("gru_seed.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 5] = [
+    pub const ALL: [(&str, &str); 4] = [
         ("generator_input.wgsl", INPUT),
-        ("gru_project.wgsl", PROJECT),
         ("layer_norm.wgsl", LAYER_NORM),
         ("generator_output.wgsl", OUTPUT),
         ("gru_seed.wgsl", SEED),
     ];
     /// The prelude alone.
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
+
+    /// The GRU input-projection kernel for input width `in_width`, prelude included:
+    /// generated, not a file (see [`crate::project`]).
+    pub fn project(in_width: usize) -> String {
+        format!("{COMMON}{}", crate::project::source(in_width))
+    }
 
     /// The GRU recurrence kernel for hidden width `hidden`, prelude included: generated, not
     /// a file (see [`crate::recurrent`]).
@@ -284,7 +291,8 @@ impl GpuGenerator {
             })
         };
         let input_pipeline = pipeline("generator_input", shaders::INPUT);
-        let project_pipeline = pipeline("gru_project", shaders::PROJECT);
+        let project_pipelines =
+            [a.gru_input(), h].map(|width| pipeline("gru_project", &shaders::project(width)));
         let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h));
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
@@ -293,8 +301,8 @@ impl GpuGenerator {
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             bind_group(device, pipeline, &dims_buffer, &weight_view, buffers)
         };
-        // gru_project.wgsl: one invocation per 8 rows x 8 frames, 64 per workgroup.
-        let rows_groups = (6 * h / 8).div_ceil(64) as u32;
+        // The projection: one invocation per 8 rows x 8 frames.
+        let rows_groups = (6 * h / project::ROW_BLOCK).div_ceil(project::WORKGROUP) as u32;
         let mut stages = vec![Stage {
             bind_group: bind(&input_pipeline, &[&inputs, &x0]),
             pipeline: input_pipeline,
@@ -302,13 +310,15 @@ impl GpuGenerator {
             y_per_chunk: 1,
             y_block: 1,
         }];
-        for (layer, layer_input) in layer_buffers.iter().zip([&x0, &xn]) {
+        for ((layer, layer_input), project_pipeline) in
+            layer_buffers.iter().zip([&x0, &xn]).zip(project_pipelines)
+        {
             stages.push(Stage {
                 bind_group: bind(&project_pipeline, &[layer, layer_input, &g]),
-                pipeline: project_pipeline.clone(),
+                pipeline: project_pipeline,
                 x: rows_groups,
                 y_per_chunk: t as u32,
-                y_block: 8,
+                y_block: project::FRAME_BLOCK as u32,
             });
             stages.push(Stage {
                 bind_group: bind(&recurrent_pipeline, &[layer, &g, &hid]),

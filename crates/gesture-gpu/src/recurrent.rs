@@ -17,7 +17,7 @@ const HEADER: &str = "\
 // products (W_hr, W_hz, W_hn rows j) and the PyTorch gate update
 //   r = sig(gi_r + W_hr h + b_hr), z = sig(gi_z + W_hz h + b_hz),
 //   n = tanh(gi_n + r * (W_hn h + b_hn)), h' = (1 - z) n + z h,
-// with gi from gru_project.wgsl. Output: h[((chunk * 2 + direction) * frames + t) * H + j].
+// with gi from the projection kernel (src/project.rs). Output: h[((chunk * 2 + direction) * frames + t) * H + j].
 //
 // Why it is written out (no loop over k): the invocation's 3 * Q weight quads are loaded once
 // into named values and reused by every step, and the hidden state is read at constant

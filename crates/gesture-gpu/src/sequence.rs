@@ -7,7 +7,7 @@
 //!
 //! 1. up front, [`SEQUENCE_DISPATCHES_PER_SEGMENT`] dispatches at B = the segment's chunks:
 //!    the input MLPs (`generator_input.wgsl`) and GRU-1's input projection
-//!    (`gru_project.wgsl`) with zero seeds, biases included;
+//!    ([`crate::project`]) with zero seeds, biases included;
 //! 2. per chunk, a copy of its GRU-1 projections into the ordinary path's buffer, then
 //!    [`SEQUENCE_DISPATCHES_PER_CHUNK`] dispatches: `gru_seed.wgsl` adds the seed-pose term
 //!    from the previous chunk's output (still in the poses buffer), then the ordinary path's

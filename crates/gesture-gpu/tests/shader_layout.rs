@@ -18,9 +18,12 @@ fn field_count(text: &str) -> usize {
 #[test]
 fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
     for (name, size) in [("Dims", size_of::<Dims>()), ("Layer", size_of::<Layer>())] {
-        let recurrent = ("recurrent (generated)", shaders::recurrent(256));
+        let generated = [
+            ("recurrent (generated)", shaders::recurrent(256)),
+            ("projection (generated)", shaders::project(292)),
+        ];
         let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));
-        for (file, src) in all.chain([recurrent]) {
+        for (file, src) in all.chain(generated) {
             let declared = src.matches(&format!("struct {name} {{")).count();
             assert_eq!(declared, 1, "{file} declares {name} {declared} times");
             let text = struct_text(&src, name).unwrap_or_default();

@@ -190,12 +190,17 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
     );
     let smoothing = Smoothing::ZeroPhase { cutoff_hz: 2.5 };
     let file_row = |name: &str, generator: &mut dyn ChunkGenerator| -> Result<()> {
+        let cpu_start = process_cpu_s();
         let s = median_s(FILE_REPEATS, || {
             synthesize(&model.manifest, &mut *generator, &features, &[0], smoothing)?;
             Ok(())
         })?;
+        let cpu = match (cpu_start, process_cpu_s()) {
+            (Some(a), Some(b)) => format!(", {:.2} s CPU", (b - a) / FILE_REPEATS as f64),
+            _ => String::new(),
+        };
         println!(
-            "{name:<26} {:.3} s for a {:.0} s file ({chunks} chunks, {:.0}x real time)",
+            "{name:<26} {:.3} s for a {:.0} s file ({chunks} chunks, {:.0}x real time{cpu})",
             s,
             args.file_s,
             args.file_s / s
@@ -212,8 +217,8 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
              dispatches up front per {SEQUENCE_SEGMENT_CHUNKS} chunks, \
              {SEQUENCE_DISPATCHES_PER_CHUNK} per chunk"
         );
-        file_row("whole file, GPU sequence", &mut gpu)?;
         file_row("whole file, GPU per chunk", &mut ChunkByChunk(&mut gpu))?;
+        file_row("whole file, GPU sequence", &mut gpu)?;
     }
     file_row(
         "whole file, CPU reference",
@@ -232,6 +237,20 @@ impl ChunkGenerator for ChunkByChunk<'_> {
         self.0.generate(inputs)
     }
 }
+
+/// CPU time (user + system, all threads) this process has used, where the OS reports it
+/// (Linux, 10 ms resolution): less sensitive than wall time to what else the machine runs.
+fn process_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = text.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / CLOCK_TICKS_PER_S)
+}
+
+/// `sysconf(_SC_CLK_TCK)` on Linux.
+const CLOCK_TICKS_PER_S: f64 = 100.0;
 
 /// The system's load averages where the OS reports them (Linux): every figure here depends
 /// on what else the machine is running.
