@@ -36,19 +36,27 @@ impl View {
     /// Frames the given world points (e.g. the vertices of the avatar in its rest pose), from
     /// the front, keeping only what lies above a quarter torso below the hips.
     pub fn fit(retarget: &Retarget, points: &[Vec3], aspect: f32) -> Self {
+        let torso = retarget.hips.distance(retarget.head).max(1e-4);
+        Self::fit_above(retarget, points, -0.25 * torso, aspect)
+    }
+
+    /// Frames the given world points from the front, keeping only what lies above `floor`
+    /// (a height along the avatar's up axis relative to the hips; negative is below them), which
+    /// becomes the bottom of the picture. The camera stands back far enough that every kept
+    /// point, the nearest ones (hands forward) included, is inside the picture.
+    pub fn fit_above(retarget: &Retarget, points: &[Vec3], floor: f32, aspect: f32) -> Self {
         let up = retarget.up;
         let forward = retarget.forward;
         let left = retarget.left;
         let torso = retarget.hips.distance(retarget.head).max(1e-4);
-        let floor = -0.25 * torso;
-        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-        for &p in points {
+        let local = |p: Vec3| {
             let d = p - retarget.hips;
-            let q = Vec3::new(d.dot(left), d.dot(up), d.dot(forward));
-            if q.y >= floor {
-                lo = lo.min(q);
-                hi = hi.max(q);
-            }
+            Vec3::new(d.dot(left), d.dot(up), d.dot(forward))
+        };
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for q in points.iter().map(|&p| local(p)).filter(|q| q.y >= floor) {
+            lo = lo.min(q);
+            hi = hi.max(q);
         }
         if lo.x > hi.x {
             return Self::upper_body(retarget, aspect);
@@ -57,14 +65,25 @@ impl View {
         let centre = (lo + hi) * 0.5;
         let target = retarget.hips + left * centre.x + up * centre.y + forward * centre.z;
         let margin = 1.06;
-        let half_height = 0.5 * (hi.y - lo.y) * margin;
-        let half_width = 0.5 * (hi.x - lo.x) * margin;
         let fov_y_rad = 24f32.to_radians();
-        let tan = (0.5 * fov_y_rad).tan();
-        let fit_h = half_height / tan;
-        let fit_w = half_width / (tan * aspect.max(1e-3));
-        // Stand back far enough that the nearest point (hands forward) stays inside.
-        let distance = fit_h.max(fit_w) + (hi.z - centre.z).max(0.0);
+        let tan_h = (0.5 * fov_y_rad).tan() / margin;
+        let tan_w = tan_h * aspect.max(1e-3);
+        // The nearest distance from the target at which every point projects inside the
+        // picture (the floor's corners included, so the bottom edge is the floor).
+        let corners = [
+            Vec3::new(lo.x, floor, centre.z),
+            Vec3::new(hi.x, floor, centre.z),
+        ];
+        let distance = points
+            .iter()
+            .map(|&p| local(p))
+            .filter(|q| q.y >= floor)
+            .chain(corners)
+            .map(|q| {
+                let d = q - centre;
+                d.z + (d.x.abs() / tan_w).max(d.y.abs() / tan_h)
+            })
+            .fold(1e-3 * torso, f32::max);
         let eye = target + forward * distance + up * (0.05 * torso);
         // Lights from the viewer's side: the figure's right is the viewer's left.
         let right = -left;

@@ -146,17 +146,97 @@ impl Image {
     }
 }
 
-/// A view framing the avatar's upper body in the model's rest pose (the widest arm span).
+/// A view framing the avatar's upper body for speech gestures: the figure in the rest pose
+/// (arms at the sides, hanging hands included), widened so that both arms raised straight to
+/// shoulder height, halfway between sideways and forward, still fit across. Arms stretched
+/// further sideways (the T-pose) may reach past the picture's sides.
 pub fn rest_view(avatar: &Avatar, retarget: &Retarget, aspect: f32) -> View {
-    let locals = retarget.pose(avatar, &crate::pose::REST);
-    let palette = avatar.palette_matrices(&avatar.world_matrices(&locals));
-    let points: Vec<glam::Vec3> = avatar
+    let skinned = |rotations: &JointRotations| -> Vec<glam::Vec3> {
+        let locals = retarget.pose(avatar, rotations);
+        let palette = avatar.palette_matrices(&avatar.world_matrices(&locals));
+        avatar
+            .primitives
+            .iter()
+            .flat_map(|p| crate::skin_cpu::skin(&p.vertices, &palette))
+            .map(|s| s.position)
+            .collect()
+    };
+    let rest = skinned(&crate::pose::rest());
+    // The picture's bottom: a quarter torso below the hips, or lower where the hanging hands
+    // reach further down.
+    let torso = retarget.hips.distance(retarget.head).max(1e-4);
+    let arm = arm_vertices(avatar, retarget);
+    let lowest_hand = rest
+        .iter()
+        .zip(&arm)
+        .filter(|(_, &on_arm)| on_arm)
+        .map(|(p, _)| (*p - retarget.hips).dot(retarget.up))
+        .fold(f32::MAX, f32::min);
+    let floor = (-0.25 * torso).min(lowest_hand);
+    // The reach widens the picture but does not push the camera back: its hands are moved
+    // onto the plane of the hips (a gesture's hands come forward, not out of the picture).
+    let mut points = rest;
+    points.extend(
+        skinned(&reach_pose())
+            .into_iter()
+            .map(|p| p - retarget.forward * (p - retarget.hips).dot(retarget.forward)),
+    );
+    View::fit_above(retarget, &points, floor, aspect)
+}
+
+/// Both arms straight at shoulder height, each halfway between sideways and forward: the reach
+/// of a broad gesture that [`rest_view`] keeps in the picture.
+fn reach_pose() -> JointRotations {
+    let mut r = crate::pose::T_POSE;
+    let forward = std::f32::consts::FRAC_PI_4;
+    for (name, angle) in [("LeftArm", -forward), ("RightArm", forward)] {
+        if let Some(j) = gesture_model::skeleton::model_joint_index(name) {
+            // R_y(-a) turns the left arm (-X) toward -Z (forward); the right arm mirrors it.
+            r[j] = glam::Quat::from_rotation_y(angle);
+        }
+    }
+    r
+}
+
+/// Per vertex of all primitives, in order: whether it mostly follows an upper arm or a bone
+/// below one (forearm, hand, fingers).
+fn arm_vertices(avatar: &Avatar, retarget: &Retarget) -> Vec<bool> {
+    let roots: Vec<usize> = ["LeftArm", "RightArm"]
+        .iter()
+        .filter_map(|name| gesture_model::skeleton::model_joint_index(name))
+        .filter_map(|j| retarget.map[j])
+        .collect();
+    let on_arm: Vec<bool> = (0..avatar.nodes.len())
+        .map(|mut node| loop {
+            if roots.contains(&node) {
+                break true;
+            }
+            match avatar.nodes[node].parent {
+                Some(p) if p != node => node = p,
+                _ => break false,
+            }
+        })
+        .collect();
+    avatar
         .primitives
         .iter()
-        .flat_map(|p| crate::skin_cpu::skin(&p.vertices, &palette))
-        .map(|s| s.position)
-        .collect();
-    View::fit(retarget, &points, aspect)
+        .flat_map(|p| p.vertices.iter())
+        .map(|v| {
+            let (k, _) = v
+                .weights
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f32::MIN),
+                    |best, (k, &w)| if w > best.1 { (k, w) } else { best },
+                );
+            let last = avatar.palette.len().saturating_sub(1);
+            avatar
+                .palette
+                .get((v.joints[k] as usize).min(last))
+                .is_some_and(|entry| on_arm.get(entry.node).copied().unwrap_or(false))
+        })
+        .collect()
 }
 
 /// An avatar ready to render offscreen: renderer, retargeting and a colour target.

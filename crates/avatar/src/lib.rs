@@ -4,9 +4,11 @@
 //! - [`mannequin`]: the generated default avatar (bundled as [`MANNEQUIN_GLB`]);
 //! - [`load`]: glTF 2.0 files into an [`Avatar`] (nodes, palette, primitives, materials);
 //! - [`retarget`]: the model's joints onto any avatar skeleton, in world space;
-//! - [`pose`]: 36-D poses to joint rotations, motion sampled by slerp, named test poses;
+//! - [`pose`]: 36-D poses to joint rotations, motion sampled by slerp, the rest pose of silence
+//!   (arms at the sides) and the T-pose, named test poses;
 //! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu;
-//! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets.
+//! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets, and
+//!   [`headless::rest_view`], the framing of the rest pose with room for gestures.
 
 pub mod camera;
 pub mod gpu;

@@ -2,16 +2,28 @@
 //!
 //! Motion at 20 fps is shown at display rate by slerping each joint between the two nearest
 //! frames (never by blending Euler angles or rotation vectors component-wise).
+//!
+//! Two poses serve as references: [`T_POSE`], the skeleton's own rest (every rotation the
+//! identity, arms stretched sideways), which the BVH offsets and all rotations are relative to,
+//! and [`rest`], the rest pose of silence (arms hanging at the sides,
+//! [`gesture_model::rest_pose`]), which is how the figure stands when nobody speaks.
 
 use gesture_model::rotation::rotvec_to_quat;
 use gesture_model::skeleton::{model_joint_index, JOINT_COUNT, POSE_DIM};
 use glam::{Quat, Vec3};
 
-/// Local rotations of the model's joints, relative to the Takeuchi rest pose.
+/// Local rotations of the model's joints, relative to the Takeuchi T-pose.
 pub type JointRotations = [Quat; JOINT_COUNT];
 
-/// The rest pose (every joint at identity: a T-pose).
-pub const REST: JointRotations = [Quat::IDENTITY; JOINT_COUNT];
+/// The skeleton's T-pose (every joint at identity, arms stretched sideways): what rotations are
+/// relative to, not a pose anyone stands in.
+pub const T_POSE: JointRotations = [Quat::IDENTITY; JOINT_COUNT];
+
+/// The rest pose of silence: upright, arms hanging relaxed at the sides
+/// ([`gesture_model::rest_pose::REST_POSE`]).
+pub fn rest() -> JointRotations {
+    gesture_model::rest_pose::rest_rotations()
+}
 
 /// Joint rotations of one 36-D pose vector.
 pub fn rotations_of(pose: &[f32; POSE_DIM]) -> JointRotations {
@@ -19,10 +31,11 @@ pub fn rotations_of(pose: &[f32; POSE_DIM]) -> JointRotations {
 }
 
 /// The pose at time `t_s` of motion sampled at `fps`, slerping between neighbouring frames;
-/// times before the first or after the last frame hold the end frames. Empty motion is rest.
+/// times before the first or after the last frame hold the end frames. Empty motion (or a bad
+/// `fps`) is the [`rest`] pose.
 pub fn sample(frames: &[[f32; POSE_DIM]], fps: f32, t_s: f32) -> JointRotations {
     if frames.is_empty() || fps.is_nan() || fps <= 0.0 {
-        return REST;
+        return rest();
     }
     let x = (t_s * fps).clamp(0.0, (frames.len() - 1) as f32);
     let i = (x.floor() as usize).min(frames.len() - 1);
@@ -36,8 +49,10 @@ pub fn sample(frames: &[[f32; POSE_DIM]], fps: f32, t_s: f32) -> JointRotations 
 /// Named test poses used by the golden images and by `gesticulate render --pose`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NamedPose {
-    /// The T-pose.
+    /// The rest pose of silence: arms hanging at the sides ([`rest`]).
     Rest,
+    /// The skeleton's T-pose, arms stretched sideways ([`T_POSE`]).
+    TPose,
     /// Both arms raised 60 degrees, the left elbow bent forward, the head turned to the
     /// figure's left.
     ArmsUp,
@@ -46,11 +61,17 @@ pub enum NamedPose {
 }
 
 impl NamedPose {
-    pub const ALL: [NamedPose; 3] = [NamedPose::Rest, NamedPose::ArmsUp, NamedPose::Gesture];
+    pub const ALL: [NamedPose; 4] = [
+        NamedPose::Rest,
+        NamedPose::TPose,
+        NamedPose::ArmsUp,
+        NamedPose::Gesture,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             NamedPose::Rest => "rest",
+            NamedPose::TPose => "t-pose",
             NamedPose::ArmsUp => "arms-up",
             NamedPose::Gesture => "gesture",
         }
@@ -60,10 +81,14 @@ impl NamedPose {
         Self::ALL.into_iter().find(|p| p.name() == name)
     }
 
-    /// The joint rotations. In the model's frame the figure's left is -X, up +Y and forward -Z;
+    /// The joint rotations; [`NamedPose::ArmsUp`] and [`NamedPose::Gesture`] are set relative
+    /// to the T-pose. In the model's frame the figure's left is -X, up +Y and forward -Z;
     /// `R_z(a)` turns +X toward +Y, `R_y(a)` turns -Z toward -X, `R_x(a)` turns -Z toward +Y.
     pub fn rotations(self) -> JointRotations {
-        let mut r = REST;
+        if self == NamedPose::Rest {
+            return rest();
+        }
+        let mut r = T_POSE;
         let set = |r: &mut JointRotations, name: &str, q: Quat| {
             if let Some(j) = model_joint_index(name) {
                 r[j] = q;
@@ -71,7 +96,7 @@ impl NamedPose {
         };
         let deg = f32::to_radians;
         match self {
-            NamedPose::Rest => {}
+            NamedPose::Rest | NamedPose::TPose => {}
             NamedPose::ArmsUp => {
                 // Left arm (along -X) raised 60 degrees: R_z(-a) turns -X toward +Y.
                 set(&mut r, "LeftArm", Quat::from_rotation_z(deg(-60.0)));
@@ -112,6 +137,18 @@ mod tests {
         assert!((quat_to_rotvec(mid[0]) - Vec3::new(0.5, 0.0, 0.0)).length() < 1e-5);
         assert!(sample(&frames, 20.0, -1.0)[0].angle_between(Quat::IDENTITY) < 1e-6);
         assert!((quat_to_rotvec(sample(&frames, 20.0, 9.0)[0]).x - 1.0).abs() < 1e-5);
-        assert_eq!(sample(&[], 20.0, 1.0), REST);
+        assert_eq!(sample(&[], 20.0, 1.0), rest());
+    }
+
+    #[test]
+    fn named_poses_round_trip_and_rest_is_not_the_t_pose() {
+        for pose in NamedPose::ALL {
+            assert_eq!(NamedPose::from_name(pose.name()), Some(pose));
+        }
+        assert_eq!(NamedPose::TPose.rotations(), T_POSE);
+        assert_eq!(NamedPose::Rest.rotations(), rest());
+        let arm = model_joint_index("LeftArm").expect("LeftArm");
+        // The upper arm hangs down: rotated by far more than 45 degrees from the T-pose.
+        assert!(rest()[arm].angle_between(Quat::IDENTITY) > 1.2);
     }
 }

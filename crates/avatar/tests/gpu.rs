@@ -59,15 +59,15 @@ fn check_skinning(device: &wgpu::Device, queue: &wgpu::Queue, name: &str, avatar
             worst_n <= NORMAL_TOLERANCE,
             "{name}: normals off by {worst_n}"
         );
-        // Posing really moved the surface (the test is not comparing rest with rest).
-        if pose != NamedPose::Rest {
-            let rest = avatar.palette_matrices(
-                &avatar.world_matrices(&retarget.pose(avatar, &avatar::pose::REST)),
+        // Posing really moved the surface (the test is not comparing the T-pose with itself).
+        if pose != NamedPose::TPose {
+            let t_pose = avatar.palette_matrices(
+                &avatar.world_matrices(&retarget.pose(avatar, &avatar::pose::T_POSE)),
             );
             let moved = avatar
                 .primitives
                 .iter()
-                .flat_map(|p| skin_cpu::skin(&p.vertices, &rest))
+                .flat_map(|p| skin_cpu::skin(&p.vertices, &t_pose))
                 .zip(&cpu)
                 .filter(|(a, b)| a.position.distance(b.position) > 0.05 * torso)
                 .count();

@@ -158,7 +158,7 @@ fn an_unskinned_mesh_follows_its_node() {
             world[avatar.node_index("LeftHand").expect("hand")],
         )
     };
-    let (rest, hand_rest) = skin(&avatar::pose::REST);
+    let (rest, hand_rest) = skin(&avatar::pose::T_POSE);
     let (up, hand_up) = skin(&avatar::pose::NamedPose::ArmsUp.rotations());
     for ((a, b), v) in rest.iter().zip(&up).zip(&prop.vertices).step_by(97) {
         let expect_a =

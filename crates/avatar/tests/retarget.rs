@@ -115,7 +115,7 @@ fn head_turns_to_the_figures_left_and_nods_down() {
     for (name, avatar) in avatars() {
         let retarget = Retarget::new(&avatar, None).expect(&name);
         let head = retarget.map[3].expect("head mapped");
-        let rest = avatar.world_matrices(&retarget.pose(&avatar, &avatar::pose::REST));
+        let rest = avatar.world_matrices(&retarget.pose(&avatar, &avatar::pose::T_POSE));
         let face = |pose: &[Quat; JOINT_COUNT]| {
             let world = avatar.world_matrices(&retarget.pose(&avatar, pose));
             let delta = world[head].to_scale_rotation_translation().1

@@ -32,7 +32,9 @@ pub struct RenderArgs {
     /// Model manifest for speech input; default: the bundled model.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Named pose drawn when there is no INPUT: rest, arms-up or gesture.
+    /// Named pose drawn when there is no INPUT: rest (the rest pose of silence, arms hanging at
+    /// the sides), t-pose (the skeleton's own rest, every rotation zero, arms stretched
+    /// sideways), arms-up or gesture.
     #[arg(long, default_value = "rest")]
     pub pose: String,
     /// Avatar (.glb or .gltf with a skin); default: the bundled mannequin.
@@ -341,6 +343,17 @@ mod tests {
             std::fs::read(seq.join("frame_00005.png")).ok(),
             "the arm moved, so the first and last frames differ"
         );
+
+        // `rest` is the arms-down rest pose, not the T-pose.
+        let mut named = Vec::new();
+        for name in ["rest", "t-pose"] {
+            let out = dir.join(format!("{name}.png"));
+            let mut a = args(None, out.clone());
+            a.pose = name.to_string();
+            run(&a).unwrap_or_else(|e| panic!("{e:#}"));
+            named.push(Image::read_png(&out).unwrap_or_else(|e| panic!("{e}")));
+        }
+        assert_ne!(named[0], named[1], "rest and t-pose drew the same picture");
 
         let mut bad = args(None, dir.join("x.png"));
         bad.pose = "cartwheel".to_string();
