@@ -195,6 +195,9 @@ def export_generator(
     manifest = manifest_dict(model.config, stats, provenance, weights_path.name, sha, dtype)
     manifest_path = out_dir / f"{name}.json"
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    # safetensors writes owner-only files; exports are meant to be served and shared.
+    for path in (weights_path, golden_path, manifest_path):
+        path.chmod(0o644)
     return {"weights": weights_path, "manifest": manifest_path, "golden": golden_path}
 
 

@@ -59,8 +59,9 @@ train "$WORK/wgan" "$TRAIN_MINUTES"
 train "$WORK/l1" "$BASELINE_MINUTES" --set train.objective=l1
 "${GT[@]}" eval "$WORK/wgan/best.pt" "$WORK/l1/best.pt" --labels "WGAN-GP,L1 baseline" \
   --out "$WORK/wgan/eval-test"
-# A resume at the time limit trains nothing more; it exports best.pt with the evaluation.
+# A resume at the time limit trains nothing more; it exports best.pt with the evaluation, in
+# f16 (half the download for the web page; the golden file holds the f16-rounded model's outputs).
 "${GT[@]}" train --run-dir "$WORK/wgan" --resume --quiet \
-  --export "$EXPORT_DIR" --name default --golden-dir "$GOLDEN_DIR" \
+  --export "$EXPORT_DIR" --name default --dtype f16 --golden-dir "$GOLDEN_DIR" \
   --evaluation "$WORK/wgan/eval-test/results.json"
 echo "report: $WORK/wgan/eval-test/report.md"

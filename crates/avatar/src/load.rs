@@ -17,11 +17,10 @@ use crate::model::{Avatar, Material, Node, PaletteEntry, Primitive, Texture, Tra
 /// Why an avatar could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
-    #[error("reading {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    /// The message carries the I/O error itself (not as a `source`), so that error chains
+    /// printed cause by cause do not repeat it.
+    #[error("reading {path}: {io}")]
+    Io { path: String, io: std::io::Error },
     #[error("not a valid glTF 2.0 file: {0}")]
     Gltf(#[from] gltf::Error),
     #[error("the file has no skinned mesh (an avatar needs a mesh with a skin)")]
@@ -44,9 +43,9 @@ pub enum LoadError {
 
 /// Loads an avatar from a file (`.glb`, or `.gltf` with buffers and images beside it).
 pub fn load_file(path: &Path) -> Result<Avatar, LoadError> {
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+    let bytes = std::fs::read(path).map_err(|io| LoadError::Io {
         path: path.display().to_string(),
-        source,
+        io,
     })?;
     if bytes.starts_with(b"glTF") {
         return load_glb(&bytes);

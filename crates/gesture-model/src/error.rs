@@ -5,12 +5,10 @@ use thiserror::Error;
 /// What went wrong loading a model or running it.
 #[derive(Debug, Error)]
 pub enum ModelError {
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The message carries the I/O error itself (not as a `source`), so that error chains
+    /// printed cause by cause do not repeat it.
+    #[error("cannot read {path}: {io}")]
+    Io { path: String, io: std::io::Error },
     #[error("manifest is not valid JSON for this format: {0}")]
     ManifestJson(#[from] serde_json::Error),
     #[error("manifest field `{field}`: {reason}")]

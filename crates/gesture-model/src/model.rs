@@ -47,9 +47,9 @@ impl Model {
     /// Loads `<name>.json` and the weights file it names (next to it).
     pub fn load(manifest_path: &Path) -> Result<Self, ModelError> {
         let read = |path: &Path| {
-            std::fs::read(path).map_err(|source| ModelError::Io {
+            std::fs::read(path).map_err(|io| ModelError::Io {
                 path: path.display().to_string(),
-                source,
+                io,
             })
         };
         let manifest_json = read(manifest_path)?;

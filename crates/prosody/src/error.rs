@@ -30,12 +30,10 @@ pub enum ProsodyError {
 #[derive(Debug, Error)]
 pub enum WavError {
     /// The file could not be opened or read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The message carries the I/O error itself (not as a `source`), so that error chains
+    /// printed cause by cause do not repeat it.
+    #[error("cannot read {path}: {io}")]
+    Io { path: String, io: std::io::Error },
     /// The bytes are not a WAV file hound can parse (bad header, wrong magic, unsupported chunk).
     #[error("not a readable WAV file: {0}")]
     NotWav(String),

@@ -63,9 +63,9 @@ impl<R: Read> std::fmt::Debug for WavDecoder<R> {
 impl WavDecoder<std::io::BufReader<std::fs::File>> {
     /// Opens a WAV file and checks its header.
     pub fn open(path: &Path) -> Result<Self, WavError> {
-        let file = std::fs::File::open(path).map_err(|source| WavError::Io {
+        let file = std::fs::File::open(path).map_err(|io| WavError::Io {
             path: path.display().to_string(),
-            source,
+            io,
         })?;
         Self::new(std::io::BufReader::new(file))
     }
