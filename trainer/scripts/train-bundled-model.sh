@@ -17,6 +17,10 @@
 # a dry run that must not replace the bundled model); NPROC > 1
 # runs data parallel under torchrun (one process per GPU, or gloo processes on a CPU); EXTRA
 # holds further `--set` options for both trainings, e.g. EXTRA="--set train.n_critic=5".
+# The bundled model was trained with
+#   TRAIN_MINUTES=75 BASELINE_MINUTES=12 OMP_NUM_THREADS=1 \
+#   EXTRA="--set train.n_critic=5 --set train.batch_size=64 --set train.threads=1"
+# (a step of the authors' batch 128 / n_critic 10 takes about 12 s on a 2-core CPU).
 # Every step is skipped when its output exists, and a training that was interrupted resumes
 # exactly, so the script can simply be run again.
 set -euo pipefail
@@ -57,7 +61,9 @@ train() {  # train RUN_DIR MINUTES [--set ...]
 
 train "$WORK/wgan" "$TRAIN_MINUTES"
 train "$WORK/l1" "$BASELINE_MINUTES" --set train.objective=l1
-"${GT[@]}" eval "$WORK/wgan/best.pt" "$WORK/l1/best.pt" --labels "WGAN-GP,L1 baseline" \
+# The baseline is evaluated at its last step: a deterministic model's dev KDE falls as it trains
+# (its motion collapses towards the mean), so its "best" checkpoint is an early, untrained one.
+"${GT[@]}" eval "$WORK/wgan/best.pt" "$WORK/l1/last.pt" --labels "WGAN-GP,L1 baseline" \
   --out "$WORK/wgan/eval-test"
 # A resume at the time limit trains nothing more; it exports best.pt with the evaluation, in
 # f16 (half the download for the web page; the golden file holds the f16-rounded model's outputs).
