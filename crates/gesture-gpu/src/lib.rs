@@ -396,7 +396,13 @@ impl GpuGenerator {
         stage_limit: usize,
     ) -> Result<Vec<Vec<f32>>, GpuError> {
         let bytes = self.submit_stages(batch, stage_limit)?;
-        let slice = self.staging.slice(..bytes);
+        self.read_poses(&self.staging, bytes)
+    }
+
+    /// Waits for the submitted work, maps the first `bytes` of `staging` (a `MAP_READ` buffer
+    /// the last submission copied poses into) and decodes them per chunk.
+    fn read_poses(&self, staging: &wgpu::Buffer, bytes: u64) -> Result<Vec<Vec<f32>>, GpuError> {
+        let slice = staging.slice(..bytes);
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |result| {
             let _ = tx.send(result);
@@ -413,7 +419,7 @@ impl GpuGenerator {
                 .map_err(|e| GpuError::Readback(e.to_string()))?;
             self.decode(&view)
         };
-        self.staging.unmap();
+        staging.unmap();
         Ok(outputs)
     }
 

@@ -21,8 +21,6 @@
 //! the first call of [`GpuGenerator::run_sequence`] and reused afterwards, so a generator that
 //! never runs a sequence (the page's live path) does not pay for them.
 
-use std::sync::mpsc;
-
 use gesture_model::{ModelError, SequenceChunk};
 
 use crate::layout::{input_layout, Dims, InputLayout};
@@ -59,7 +57,8 @@ pub(crate) struct SequenceResources {
 }
 
 impl GpuGenerator {
-    fn sequence_resources(&mut self) -> &SequenceResources {
+    /// Creates the sequence path's buffers and bind groups on first use (see the module docs).
+    fn ensure_sequence_resources(&mut self) {
         if self.sequence.is_none() {
             let a = self.arch;
             let (t, h, s) = (a.chunk_frames, a.gru_hidden, SEQUENCE_SEGMENT_CHUNKS);
@@ -122,7 +121,6 @@ impl GpuGenerator {
                 seed_bind,
             });
         }
-        self.sequence.as_ref().expect("created above")
     }
 
     /// Normalised poses (`frames x 36` each) of consecutive chunks of one sequence, chained on
@@ -167,7 +165,7 @@ impl GpuGenerator {
         let a = self.arch;
         let (t, h, p) = (a.chunk_frames, a.gru_hidden, a.pose_dim);
         let n = segment.len();
-        self.sequence_resources();
+        self.ensure_sequence_resources();
         let res = self.sequence.as_ref().expect("created above");
         let mut data = vec![0.0f32; res.layout.len];
         for (i, chunk) in segment.iter().enumerate() {
@@ -231,26 +229,7 @@ impl GpuGenerator {
         let bytes = n as u64 * pose_bytes;
         encoder.copy_buffer_to_buffer(&res.poses, 0, &res.staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
-
-        let slice = res.staging.slice(..bytes);
-        let (tx, rx) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = tx.send(result);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let outputs = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| GpuError::Readback(e.to_string()))?;
-            self.decode(&view)
-        };
-        res.staging.unmap();
-        Ok(outputs)
+        self.read_poses(&res.staging, bytes)
     }
 }
 
