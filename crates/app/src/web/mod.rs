@@ -168,12 +168,16 @@ pub async fn load_avatar(url: String) -> Result<(), JsValue> {
     let shared = shared()?;
     let bytes = audio::fetch_bytes(&url).await.map_err(js_err)?;
     let name = url.rsplit('/').next().unwrap_or(&url).to_string();
+    request_avatar(&shared, bytes, name).await
+}
+
+/// Hands avatar bytes to the app, which loads them on its next frame, and waits for the outcome.
+async fn request_avatar(shared: &Shared, bytes: Vec<u8>, name: String) -> Result<(), JsValue> {
     {
         let mut s = shared.borrow_mut();
         s.avatar_outcome = None;
         s.avatar_request = Some((bytes, name));
     }
-    // The app loads it on its next frame.
     loop {
         let outcome = shared.borrow_mut().avatar_outcome.take();
         if let Some(outcome) = outcome {
@@ -187,19 +191,8 @@ pub async fn load_avatar(url: String) -> Result<(), JsValue> {
 #[wasm_bindgen(js_name = resetAvatar)]
 pub async fn reset_avatar() -> Result<(), JsValue> {
     let shared = shared()?;
-    {
-        let mut s = shared.borrow_mut();
-        let bytes = s.default_avatar.clone();
-        s.avatar_outcome = None;
-        s.avatar_request = Some((bytes, "default mannequin".to_string()));
-    }
-    loop {
-        let outcome = shared.borrow_mut().avatar_outcome.take();
-        if let Some(outcome) = outcome {
-            return outcome.map_err(js_err);
-        }
-        worker::sleep_ms(20).await;
-    }
+    let bytes = shared.borrow().default_avatar.clone();
+    request_avatar(&shared, bytes, "default mannequin".to_string()).await
 }
 
 /// `window.gesticulate.startMic()`.
