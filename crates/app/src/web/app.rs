@@ -63,8 +63,9 @@ fn idle_pose(t_s: f32) -> JointRotations {
     sway[6] = 0.02 * wave(5.3, 2.0); // Neck
     sway[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
     sway[10] = 0.025 * wave(9.7, 1.5); // Head, turn
-                                       // The hanging arms swing a little forward and back with the breath (local Y of the upper
-                                       // arm; the right arm's is mirrored).
+
+    // The hanging arms swing a little forward and back with the breath (local Y of the upper
+    // arm; the right arm's is mirrored).
     sway[16] = 0.03 * wave(4.7, 0.3); // LeftArm
     sway[28] = -0.03 * wave(4.7, 0.6); // RightArm
     let sway = pose::rotations_of(&sway);
