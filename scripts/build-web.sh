@@ -51,14 +51,24 @@ elif command -v wasm-opt >/dev/null 2>&1; then
 else
   say "no wasm-opt (run scripts/setup.sh for web/node_modules/.bin/wasm-opt); skipping the size pass"
 fi
+# The pass takes minutes, so its output is kept in target/wasm-opt-cache/, keyed by the input
+# module and the wasm-opt version: rebuilding an unchanged app skips it.
 if [ -n "$WASM_OPT_BIN" ]; then
-  say "$("$WASM_OPT_BIN" --version) -Oz"
+  WASM_OPT_ID="$("$WASM_OPT_BIN" --version)"
+  CACHE_KEY="$( (sha256sum <"$DIST/pkg/gesticulate_bg.wasm"; echo "$WASM_OPT_ID -Oz") | sha256sum | cut -c1-64)"
+  CACHED="target/wasm-opt-cache/$CACHE_KEY.wasm"
+  if [ -f "$CACHED" ]; then
+    say "$WASM_OPT_ID -Oz: unchanged module, reusing $CACHED"
+    cp "$CACHED" "$DIST/pkg/gesticulate_bg.wasm"
   # The features rustc's wasm32 target emits by default, spelled out for wasm-opt.
-  if "$WASM_OPT_BIN" -Oz \
+  elif say "$WASM_OPT_ID -Oz" && "$WASM_OPT_BIN" -Oz \
     --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
     --enable-mutable-globals --enable-reference-types --enable-multivalue \
     "$DIST/pkg/gesticulate_bg.wasm" -o "$DIST/pkg/gesticulate_bg.opt.wasm"; then
     mv "$DIST/pkg/gesticulate_bg.opt.wasm" "$DIST/pkg/gesticulate_bg.wasm"
+    rm -rf target/wasm-opt-cache
+    mkdir -p target/wasm-opt-cache
+    cp "$DIST/pkg/gesticulate_bg.wasm" "$CACHED"
   else
     say "wasm-opt failed; keeping the unoptimised module"
     rm -f "$DIST/pkg/gesticulate_bg.opt.wasm"
