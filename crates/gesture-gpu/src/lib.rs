@@ -47,7 +47,7 @@ use gesture_model::weights::GeneratorWeights;
 use gesture_model::{ChunkGenerator, ChunkInput, ModelError, SequenceChunk};
 use wgpu::util::DeviceExt;
 
-pub use device::{headless_device, HeadlessDevice};
+pub use device::{headless_device, headless_device_with, HeadlessDevice};
 pub use error::GpuError;
 use layout::{input_layout, pack, Dims, InputLayout};
 pub use sequence::{
@@ -89,9 +89,18 @@ pub mod shaders {
     }
 
     /// The GRU recurrence kernel for hidden width `hidden`, prelude included: generated, not
-    /// a file (see [`crate::recurrent`]).
-    pub fn recurrent(hidden: usize) -> String {
-        format!("{COMMON}{}", crate::recurrent::source(hidden))
+    /// a file (see [`crate::recurrent`]). With `subgroup_size` (a device whose subgroups are
+    /// always that wide, and the `subgroups` feature enabled) the variant that shares the
+    /// hidden state through subgroup broadcasts, where the width allows it.
+    pub fn recurrent(hidden: usize, subgroup_size: Option<usize>) -> String {
+        let subgroup_size =
+            subgroup_size.filter(|&n| crate::recurrent::supports_subgroup_size(hidden, n));
+        // No `enable subgroups;`: naga 30 rejects the directive and takes the builtins with
+        // the device feature alone (browsers, which want it, get the variant without them).
+        format!(
+            "{COMMON}{}",
+            crate::recurrent::source(hidden, subgroup_size)
+        )
     }
 }
 
@@ -122,9 +131,22 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
+    /// The subgroup width the generated kernels were specialised for, if any.
+    subgroup_size: Option<usize>,
     /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
     seed_pipeline: wgpu::ComputePipeline,
     sequence: Option<sequence::SequenceResources>,
+}
+
+/// The subgroup width the kernels may rely on: only where the device has the `subgroups`
+/// feature enabled and its adapter reports one fixed width (lavapipe: 8), since the generated
+/// code shares data among exactly that many lanes.
+fn fixed_subgroup_size(device: &wgpu::Device) -> Option<usize> {
+    if !device.features().contains(wgpu::Features::SUBGROUP) {
+        return None;
+    }
+    let info = device.adapter_info();
+    (info.subgroup_min_size == info.subgroup_max_size).then_some(info.subgroup_min_size as usize)
 }
 
 /// A bind group for a generator kernel: binding 0 the dims uniform, 1 the weight texture,
@@ -293,7 +315,9 @@ impl GpuGenerator {
         let input_pipeline = pipeline("generator_input", shaders::INPUT);
         let project_pipelines =
             [a.gru_input(), h].map(|width| pipeline("gru_project", &shaders::project(width)));
-        let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h));
+        let subgroup_size =
+            fixed_subgroup_size(device).filter(|&n| recurrent::supports_subgroup_size(h, n));
+        let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h, subgroup_size));
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);
@@ -301,7 +325,7 @@ impl GpuGenerator {
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             bind_group(device, pipeline, &dims_buffer, &weight_view, buffers)
         };
-        // The projection: one invocation per 8 rows x 8 frames.
+        // The projection: one invocation per 8 rows x 12 frames.
         let rows_groups = (6 * h / project::ROW_BLOCK).div_ceil(project::WORKGROUP) as u32;
         let mut stages = vec![Stage {
             bind_group: bind(&input_pipeline, &[&inputs, &x0]),
@@ -359,8 +383,15 @@ impl GpuGenerator {
             staging,
             stages,
             seed_pipeline,
+            subgroup_size,
             sequence: None,
         })
+    }
+
+    /// The subgroup width the kernels share data across, or `None` where they use workgroup
+    /// memory only (no `subgroups` feature on the device, or no fixed width).
+    pub fn subgroup_size(&self) -> Option<usize> {
+        self.subgroup_size
     }
 
     /// Largest batch one submission takes; [`GpuGenerator::run`] splits larger ones.
@@ -372,30 +403,55 @@ impl GpuGenerator {
     pub fn run(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
         let mut out = Vec::with_capacity(inputs.len());
         for batch in inputs.chunks(self.max_batch) {
-            out.extend(self.run_batch(batch, self.stages.len())?);
+            out.extend(self.run_batch(batch)?);
         }
         Ok(out)
     }
 
-    /// Runs only the first `stage_limit` dispatches of a batch (outputs are then meaningless):
-    /// for per-kernel timings in `gesticulate bench generator --stages`.
-    pub fn run_first_stages(
+    /// Submits dispatch `stage` (0-based, of [`DISPATCHES_PER_BATCH`]) `repeats` times in one
+    /// pass and waits for it; nothing else runs and the outputs are meaningless. Per-kernel
+    /// timings for `gesticulate bench generator --stages`: the time of `r` repeats minus that
+    /// of one, over `r - 1`, is a kernel's cost without the submission around it.
+    pub fn run_stage_repeated(
         &mut self,
         batch: &[ChunkInput],
-        stage_limit: usize,
+        stage: usize,
+        repeats: usize,
     ) -> Result<(), GpuError> {
-        for part in batch.chunks(self.max_batch) {
-            self.run_batch(part, stage_limit)?;
+        let batch = &batch[..batch.len().min(self.max_batch)];
+        let stage = self.stages.get(stage).ok_or_else(|| {
+            GpuError::Model(ModelError::input(
+                "stage",
+                format!("is {stage}, the generator has {DISPATCHES_PER_BATCH}"),
+            ))
+        })?;
+        let n = batch.len() as u32;
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("generator stage"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("generator stage"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&stage.pipeline);
+            pass.set_bind_group(0, &stage.bind_group, &[]);
+            let y = (stage.y_per_chunk * n).div_ceil(stage.y_block);
+            for _ in 0..repeats {
+                pass.dispatch_workgroups(stage.x, y, 1);
+            }
         }
+        self.queue.submit([encoder.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
         Ok(())
     }
 
-    fn run_batch(
-        &mut self,
-        batch: &[ChunkInput],
-        stage_limit: usize,
-    ) -> Result<Vec<Vec<f32>>, GpuError> {
-        let bytes = self.submit_stages(batch, stage_limit)?;
+    fn run_batch(&mut self, batch: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
+        let bytes = self.submit(batch)?;
         self.read_poses(&self.staging, bytes)
     }
 
@@ -428,29 +484,6 @@ impl GpuGenerator {
     /// of bytes to map there; pass the mapped bytes to [`GpuGenerator::decode`]. For callers
     /// that must map asynchronously (the browser); [`GpuGenerator::run`] does all of it.
     pub fn submit(&mut self, batch: &[ChunkInput]) -> Result<u64, GpuError> {
-        self.submit_stages(batch, self.stages.len())
-    }
-
-    /// The buffer that holds the poses of the last submitted batch (`MAP_READ`).
-    pub fn readback_buffer(&self) -> &wgpu::Buffer {
-        &self.staging
-    }
-
-    /// Per-chunk outputs (`frames x 36` each) from the mapped bytes of the read-back buffer.
-    pub fn decode(&self, bytes: &[u8]) -> Vec<Vec<f32>> {
-        let per_chunk = self.arch.chunk_frames * self.arch.pose_dim;
-        bytes
-            .chunks_exact(per_chunk * 4)
-            .map(|chunk| {
-                chunk
-                    .chunks_exact(4)
-                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                    .collect()
-            })
-            .collect()
-    }
-
-    fn submit_stages(&mut self, batch: &[ChunkInput], stage_limit: usize) -> Result<u64, GpuError> {
         let a = self.arch;
         if batch.len() > self.max_batch {
             return Err(GpuError::Model(ModelError::input(
@@ -494,7 +527,7 @@ impl GpuGenerator {
                 label: Some("generator"),
                 timestamp_writes: None,
             });
-            for stage in self.stages.iter().take(stage_limit) {
+            for stage in &self.stages {
                 pass.set_pipeline(&stage.pipeline);
                 pass.set_bind_group(0, &stage.bind_group, &[]);
                 let y = (stage.y_per_chunk * n as u32).div_ceil(stage.y_block);
@@ -505,6 +538,25 @@ impl GpuGenerator {
         encoder.copy_buffer_to_buffer(&self.poses, 0, &self.staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
         Ok(bytes)
+    }
+
+    /// The buffer that holds the poses of the last submitted batch (`MAP_READ`).
+    pub fn readback_buffer(&self) -> &wgpu::Buffer {
+        &self.staging
+    }
+
+    /// Per-chunk outputs (`frames x 36` each) from the mapped bytes of the read-back buffer.
+    pub fn decode(&self, bytes: &[u8]) -> Vec<Vec<f32>> {
+        let per_chunk = self.arch.chunk_frames * self.arch.pose_dim;
+        bytes
+            .chunks_exact(per_chunk * 4)
+            .map(|chunk| {
+                chunk
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect()
+            })
+            .collect()
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! Unlike the other kernels this one is not a fixed file under `shaders/`: its inner dot
 //! products are written out, one statement per `vec4` of the hidden state, because that is what
-//! makes it fast on software rasterisers, and the number of statements depends on the width.
+//! makes it fast on software rasterisers, and the number of statements depends on the width
+//! (and, for the subgroup variant, on the subgroup width).
 //! The WGSL header of [`source`] explains the design; the shared prelude
 //! (`generator_common.wgsl`) is prepended like for every generator kernel.
 
@@ -20,22 +21,34 @@ const HEADER: &str = "\
 // with gi from the projection kernel (src/project.rs). Output: h[((chunk * 2 + direction) * frames + t) * H + j].
 //
 // Why it is written out (no loop over k): the invocation's 3 * Q weight quads are loaded once
-// into named values and reused by every step, and the hidden state is read at constant
-// workgroup-memory addresses. On lavapipe (llvmpipe) a load whose address is not a compile-time
-// constant is a loop over the SIMD lanes, for storage, workgroup and indexed private memory
-// alike; written out, the weights become registers (spilled to the stack as plain vector
-// loads) and the hidden-state reads scalar loads broadcast to all lanes: about half the time
-// of the looped version. The workgroup is exactly H wide so no invocation is masked off (the
-// broadcast needs invocation 0 active). Two barriers per step (34 steps) are the price of
-// keeping the whole recurrence in one dispatch; a dispatch per step would cost 68 dispatches
-// of ~100 us on software rasterisers. Real GPUs keep the named weights in registers, the
-// same as a compiler-unrolled loop.
+// into named values and reused by every step (on lavapipe they live in registers and the
+// stack, read with plain vector loads; an indexed private array would be a per-lane gather).
+// What the step costs there is its reads of the shared state: llvmpipe turns every load from
+// workgroup or storage memory into a loop over the SIMD lanes, about 100 cycles per vec4 even
+// at a constant address. Measured on the 256-wide GRU, the Q state reads per invocation and
+// step were ~90% of the kernel's time; the 3 * Q multiply-adds and both barriers hardly
+// registered. Hence the subgroup variant, generated when the device has subgroup operations
+// and one fixed subgroup width S dividing Q (lavapipe: 8): each lane reads only Q / S state
+// quads (lane l: quads l, l + S, ...) and takes the others from its neighbours with
+// subgroupBroadcast at constant lanes, which is a register shuffle; the recurrence then costs
+// about half as much. It relies on the workgroup being whole subgroups (H invocations, a
+// multiple of S). Two barriers per step keep the whole recurrence in one dispatch; a dispatch
+// per step would cost 68 dispatches of ~100 us on software rasterisers. Real GPUs keep the
+// named weights in registers, the same as a compiler-unrolled loop.
 ";
+
+/// Whether the subgroup variant of [`source`] works for hidden width `hidden` and a device
+/// whose subgroups are always `subgroup_size` wide: the workgroup (`hidden` invocations) must
+/// be whole subgroups and the `hidden / 4` state quads shared evenly among their lanes.
+pub fn supports_subgroup_size(hidden: usize, subgroup_size: usize) -> bool {
+    subgroup_size > 0 && (hidden / 4).is_multiple_of(subgroup_size)
+}
 
 /// The recurrence kernel's WGSL (without the prelude) for hidden width `hidden` (a multiple of
 /// 4, at most 256: the workgroup is `hidden` invocations).
-pub fn source(hidden: usize) -> String {
+pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     let q = hidden / 4;
+    let subgroup_size = subgroup_size.filter(|&n| supports_subgroup_size(hidden, n));
     let mut s = String::from(HEADER);
     let mut line = |text: String| {
         s.push_str(&text);
@@ -51,7 +64,14 @@ pub fn source(hidden: usize) -> String {
     line("fn sigmoid(x: f32) -> f32 {\n    return 1.0 / (1.0 + exp(-x));\n}".into());
     line(String::new());
     line(format!("@compute @workgroup_size({hidden})"));
-    line("fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {".into());
+    line(format!(
+        "fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>{}) {{",
+        if subgroup_size.is_some() {
+            ", @builtin(subgroup_invocation_id) lane: u32"
+        } else {
+            ""
+        }
+    ));
     line("    let dir = wid.x;\n    let b = wid.y;\n    let j = lid.x;\n    let hidden = dims.hidden;\n    let frames = dims.frames;".into());
     line(format!(
         "    if (j < {q}u) {{\n        h_shared[j] = vec4<f32>(0.0);\n    }}"
@@ -69,12 +89,22 @@ pub fn source(hidden: usize) -> String {
     line("    for (var s = 0u; s < frames; s = s + 1u) {".into());
     line("        let t = select(s, frames - 1u - s, dir == 1u);".into());
     line("        var acc_r = vec4<f32>(0.0);\n        var acc_z = vec4<f32>(0.0);\n        var acc_n = vec4<f32>(0.0);".into());
+    if let Some(n) = subgroup_size {
+        // Lane `lane` reads quads lane, lane + n, ...; quad k then comes from lane k % n.
+        for m in 0..q / n {
+            line(format!("        let v{m} = h_shared[lane + {}u];", m * n));
+        }
+    }
     for k in 0..q {
+        let read = match subgroup_size {
+            Some(n) => format!("subgroupBroadcast(v{}, {}u)", k / n, k % n),
+            None => format!("h_shared[{k}]"),
+        };
         let mut text = String::new();
         // Writing into a String cannot fail.
         let _ = write!(
             text,
-            "        let h{k} = h_shared[{k}];\n        acc_r = acc_r + wr{k} * h{k};\n        acc_z = acc_z + wz{k} * h{k};\n        acc_n = acc_n + wn{k} * h{k};"
+            "        let h{k} = {read};\n        acc_r = acc_r + wr{k} * h{k};\n        acc_z = acc_z + wz{k} * h{k};\n        acc_n = acc_n + wn{k} * h{k};"
         );
         line(text);
     }

@@ -4,23 +4,39 @@
 use gesture_gpu::shaders;
 
 fn validate(source: &str) -> Result<(), String> {
+    validate_with(source, naga::valid::Capabilities::default())
+}
+
+fn validate_with(source: &str, capabilities: naga::valid::Capabilities) -> Result<(), String> {
     let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string(source))?;
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .map(drop)
-    .map_err(|e| format!("{e:?}"))
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), capabilities)
+        .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+        .subgroup_operations(naga::valid::SubgroupOperationSet::all())
+        .validate(&module)
+        .map(drop)
+        .map_err(|e| format!("{e:?}"))
 }
 
 #[test]
 fn recurrent_kernel_validates_for_tiny_and_default_widths() {
     for hidden in [4, 16, 256] {
-        if let Err(error) = validate(&shaders::recurrent(hidden)) {
+        if let Err(error) = validate(&shaders::recurrent(hidden, None)) {
             panic!("recurrent kernel for hidden {hidden}: {error}");
         }
     }
+}
+
+#[test]
+fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
+    for (hidden, subgroup) in [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)] {
+        let source = shaders::recurrent(hidden, Some(subgroup));
+        assert!(source.contains("subgroupBroadcast"), "{hidden}/{subgroup}");
+        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
+            panic!("recurrent kernel for hidden {hidden}, subgroups of {subgroup}: {error}");
+        }
+    }
+    // Widths the subgroups do not divide get the portable kernel.
+    assert!(!shaders::recurrent(16, Some(8)).contains("subgroupBroadcast"));
 }
 
 #[test]

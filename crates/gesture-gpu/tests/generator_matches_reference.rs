@@ -6,7 +6,9 @@
 
 use std::path::PathBuf;
 
-use gesture_gpu::{headless_device, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS};
+use gesture_gpu::{
+    headless_device, headless_device_with, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS,
+};
 use gesture_model::golden::Golden;
 use gesture_model::noise::chunk_noise;
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, SequenceChunk};
@@ -15,7 +17,16 @@ use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, SequenceChu
 const GPU_TOLERANCE: f32 = 1e-4;
 
 fn device() -> Option<HeadlessDevice> {
-    match headless_device(true) {
+    open(headless_device(true))
+}
+
+/// A device without subgroup operations: the generator's portable kernels.
+fn device_without_subgroups() -> Option<HeadlessDevice> {
+    open(headless_device_with(true, wgpu::Features::empty()))
+}
+
+fn open(device: Result<HeadlessDevice, gesture_gpu::GpuError>) -> Option<HeadlessDevice> {
+    match device {
         Ok(device) => {
             eprintln!("adapter: {} ({:?})", device.info.name, device.info.backend);
             Some(device)
@@ -68,6 +79,11 @@ fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
 
 fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
     let Some(gpu) = device() else { return };
+    check_on(&gpu, model, batch, max_batch);
+}
+
+/// Returns the subgroup width the generator used.
+fn check_on(gpu: &HeadlessDevice, model: &Model, batch: usize, max_batch: usize) -> Option<usize> {
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, max_batch).expect("supported");
     let inputs = inputs(model, batch);
@@ -78,11 +94,15 @@ fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
         .collect();
     let got = generator.run(&inputs).expect("runs");
     let diff = max_diff(&got, &want);
-    eprintln!("batch {batch} (max {max_batch}): max |GPU - CPU| = {diff:e}");
+    let subgroups = generator.subgroup_size();
+    eprintln!(
+        "batch {batch} (max {max_batch}, subgroups {subgroups:?}): max |GPU - CPU| = {diff:e}"
+    );
     assert!(
         diff <= GPU_TOLERANCE,
         "GPU differs from the CPU reference by {diff}"
     );
+    subgroups
 }
 
 #[test]
@@ -102,6 +122,27 @@ fn bundled_batch_1_and_3_match_reference() {
     let model = Model::bundled().expect("bundled model");
     check_against_reference(&model, 1, 3);
     check_against_reference(&model, 3, 3);
+}
+
+#[test]
+fn bundled_portable_and_subgroup_kernels_match_reference() {
+    let Some(plain) = device_without_subgroups() else {
+        return;
+    };
+    assert_eq!(
+        check_on(&plain, &Model::bundled().expect("bundled"), 2, 2),
+        None
+    );
+    let Some(gpu) = device() else { return };
+    let used = check_on(&gpu, &Model::bundled().expect("bundled"), 2, 2);
+    if gpu.device.features().contains(wgpu::Features::SUBGROUP) {
+        let info = &gpu.info;
+        if info.subgroup_min_size == info.subgroup_max_size {
+            assert_eq!(used, Some(info.subgroup_min_size as usize));
+        }
+    } else {
+        eprintln!("the adapter has no subgroup operations: their kernels are untested here");
+    }
 }
 
 #[test]

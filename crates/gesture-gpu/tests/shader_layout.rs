@@ -19,7 +19,7 @@ fn field_count(text: &str) -> usize {
 fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
     for (name, size) in [("Dims", size_of::<Dims>()), ("Layer", size_of::<Layer>())] {
         let generated = [
-            ("recurrent (generated)", shaders::recurrent(256)),
+            ("recurrent (generated)", shaders::recurrent(256, None)),
             ("projection (generated)", shaders::project(292)),
         ];
         let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));

@@ -123,8 +123,12 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
             gpu_b.run(&many)?;
             let latency = median_s(args.repeats, || Ok(gpu1.run(&one).map(drop)?))?;
             let batch_s = median_s(args.repeats, || Ok(gpu_b.run(&many).map(drop)?))?;
+            let subgroups = match gpu1.subgroup_size() {
+                Some(n) => format!("subgroups of {n}"),
+                None => "no subgroups".to_string(),
+            };
             let note = format!(
-                "{DISPATCHES_PER_BATCH} dispatches per batch, on {}",
+                "{DISPATCHES_PER_BATCH} dispatches per batch, on {} ({subgroups})",
                 d.info.name
             );
             row(
@@ -264,7 +268,11 @@ fn load_average() -> Option<String> {
     )
 }
 
-/// Time of each dispatch, as the difference of running the first k and the first k - 1.
+/// Dispatches each kernel runs back to back in the per-kernel timings.
+const STAGE_REPEATS: usize = 21;
+
+/// Time of each dispatch alone: the kernel submitted [`STAGE_REPEATS`] times in one pass
+/// against once, so the submission and wait around it cancel out.
 fn stage_times(
     gpu1: &mut GpuGenerator,
     gpu_b: &mut GpuGenerator,
@@ -282,18 +290,35 @@ fn stage_times(
         "LayerNorm 2",
         "output MLP",
     ];
-    let mut previous = [0.0f64; 2];
-    for (k, name) in (0..=NAMES.len()).zip(std::iter::once("submit + readback").chain(NAMES)) {
-        let t1 = median_s(repeats, || Ok(gpu1.run_first_stages(one, k)?))?;
-        let tb = median_s(repeats, || Ok(gpu_b.run_first_stages(many, k)?))?;
+    println!("  per dispatch ({STAGE_REPEATS} back to back in one pass, minus one):");
+    let mut total = [0.0f64; 2];
+    for (k, name) in NAMES.iter().enumerate() {
+        let mut per_dispatch = [0.0f64; 2];
+        for (slot, (gpu, batch)) in [(&mut *gpu1, one), (&mut *gpu_b, many)]
+            .into_iter()
+            .enumerate()
+        {
+            let single = median_s(repeats, || Ok(gpu.run_stage_repeated(batch, k, 1)?))?;
+            let many_s = median_s(repeats, || {
+                Ok(gpu.run_stage_repeated(batch, k, STAGE_REPEATS)?)
+            })?;
+            per_dispatch[slot] = (many_s - single) / (STAGE_REPEATS - 1) as f64;
+            total[slot] += per_dispatch[slot];
+        }
         println!(
             "  {name:<24} {:>9.2} ms (B=1) {:>9.2} ms (B={})",
-            (t1 - previous[0]) * 1e3,
-            (tb - previous[1]) * 1e3,
+            per_dispatch[0] * 1e3,
+            per_dispatch[1] * 1e3,
             many.len()
         );
-        previous = [t1, tb];
     }
+    println!(
+        "  {:<24} {:>9.2} ms (B=1) {:>9.2} ms (B={})",
+        "sum of the dispatches",
+        total[0] * 1e3,
+        total[1] * 1e3,
+        many.len()
+    );
     Ok(())
 }
 
