@@ -144,6 +144,14 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
             "layers wider than {MAX_HIDDEN}"
         )));
     }
+    // The output MLP holds 4 frames' hidden layers in workgroup memory and gives each of the
+    // 4 frames' pose values an invocation (generator_output.wgsl).
+    if a.out_hidden > 128 || 4 * a.pose_dim > 256 {
+        return Err(GpuError::Unsupported(format!(
+            "out_hidden {} (at most 128) or pose_dim {} (at most 64)",
+            a.out_hidden, a.pose_dim
+        )));
+    }
     Ok(())
 }
 

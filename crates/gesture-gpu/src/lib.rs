@@ -23,7 +23,10 @@
 //! multiply-adds) with its input frames in workgroup memory read at constant addresses (the
 //! kernel is generated with its loop written out), the recurrence is generated with its dot
 //! products written out so each invocation's weights stay in named values for all 34 steps, and barriers are used only
-//! where the data dependence demands (the recurrence: 2 per step; the LayerNorm reduction).
+//! where the data dependence demands (the recurrence: 1 per step; the LayerNorm reduction).
+//! Where the device has subgroup operations with one fixed width (lavapipe), the recurrence
+//! shares its state among lanes with subgroup broadcasts instead of a workgroup-memory read per
+//! quad and lane (see [`recurrent`]); [`headless_device`] asks for the feature.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
 //!
@@ -53,6 +56,9 @@ use layout::{input_layout, pack, Dims, InputLayout};
 pub use sequence::{
     SEQUENCE_DISPATCHES_PER_CHUNK, SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
 };
+
+/// Frames per workgroup of the output MLP (`FRAMES_PER_GROUP` in `generator_output.wgsl`).
+const OUTPUT_FRAMES_PER_GROUP: usize = 4;
 
 /// Compute dispatches per batch of chunks (whatever the batch size).
 pub const DISPATCHES_PER_BATCH: u32 = 8;
@@ -131,7 +137,7 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
-    /// The subgroup width the generated kernels were specialised for, if any.
+    /// The subgroup width the recurrence kernel was specialised for, if any.
     subgroup_size: Option<usize>,
     /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
     seed_pipeline: wgpu::ComputePipeline,
@@ -362,7 +368,7 @@ impl GpuGenerator {
         stages.push(Stage {
             bind_group: bind(&output_pipeline, &[&xn, &poses]),
             pipeline: output_pipeline,
-            x: t as u32, // frames
+            x: t.div_ceil(OUTPUT_FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
             y_block: 1,
         });

@@ -32,8 +32,9 @@ const HEADER: &str = "\
 // quads (lane l: quads l, l + S, ...) and takes the others from its neighbours with
 // subgroupBroadcast at constant lanes, which is a register shuffle; the recurrence then costs
 // about half as much. It relies on the workgroup being whole subgroups (H invocations, a
-// multiple of S). Two barriers per step keep the whole recurrence in one dispatch; a dispatch
-// per step would cost 68 dispatches of ~100 us on software rasterisers. Real GPUs keep the
+// multiple of S). The state is double-buffered in workgroup memory (step s reads copy s % 2,
+// writes the other), so one barrier per step keeps the whole recurrence in one dispatch; a
+// dispatch per step would cost 34 dispatches of ~100 us on software rasterisers. Real GPUs keep the
 // named weights in registers, the same as a compiler-unrolled loop.
 ";
 
@@ -59,7 +60,11 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     line("@group(0) @binding(3) var<storage, read> g: array<f32>;".into());
     line("@group(0) @binding(4) var<storage, read_write> h_out: array<f32>;".into());
     line(String::new());
-    line(format!("var<workgroup> h_shared: array<vec4<f32>, {q}>;"));
+    // Two copies of the state: step s reads copy s % 2 and writes the other.
+    line(format!(
+        "var<workgroup> h_shared: array<vec4<f32>, {}>;",
+        2 * q
+    ));
     line(String::new());
     line("fn sigmoid(x: f32) -> f32 {\n    return 1.0 / (1.0 + exp(-x));\n}".into());
     line(String::new());
@@ -88,17 +93,23 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     line("    var h = 0.0;".into());
     line("    for (var s = 0u; s < frames; s = s + 1u) {".into());
     line("        let t = select(s, frames - 1u - s, dir == 1u);".into());
+    line(format!(
+        "        let read = (s & 1u) * {q}u;\n        let write = {q}u - read;"
+    ));
     line("        var acc_r = vec4<f32>(0.0);\n        var acc_z = vec4<f32>(0.0);\n        var acc_n = vec4<f32>(0.0);".into());
     if let Some(n) = subgroup_size {
         // Lane `lane` reads quads lane, lane + n, ...; quad k then comes from lane k % n.
         for m in 0..q / n {
-            line(format!("        let v{m} = h_shared[lane + {}u];", m * n));
+            line(format!(
+                "        let v{m} = h_shared[read + lane + {}u];",
+                m * n
+            ));
         }
     }
     for k in 0..q {
         let read = match subgroup_size {
             Some(n) => format!("subgroupBroadcast(v{}, {}u)", k / n, k % n),
-            None => format!("h_shared[{k}]"),
+            None => format!("h_shared[read + {k}u]"),
         };
         let mut text = String::new();
         // Writing into a String cannot fail.
@@ -115,8 +126,7 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
         "        let n = tanh(g[g_base + row_n] + r * (dot(acc_n, vec4<f32>(1.0)) + b_n));".into(),
     );
     line("        let h_new = (1.0 - z) * n + z * h;".into());
-    line("        workgroupBarrier();".into());
-    line("        h = h_new;\n        h_shared[j >> 2u][j & 3u] = h_new;".into());
+    line("        h = h_new;\n        h_shared[write + (j >> 2u)][j & 3u] = h_new;".into());
     line("        h_out[((b * 2u + dir) * frames + t) * hidden + j] = h_new;".into());
     line("        workgroupBarrier();\n    }\n}".into());
     s

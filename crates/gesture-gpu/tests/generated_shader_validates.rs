@@ -30,13 +30,16 @@ fn recurrent_kernel_validates_for_tiny_and_default_widths() {
 fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
     for (hidden, subgroup) in [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)] {
         let source = shaders::recurrent(hidden, Some(subgroup));
-        assert!(source.contains("subgroupBroadcast"), "{hidden}/{subgroup}");
+        assert!(
+            source.contains("subgroup_invocation_id"),
+            "{hidden}/{subgroup}"
+        );
         if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
             panic!("recurrent kernel for hidden {hidden}, subgroups of {subgroup}: {error}");
         }
     }
     // Widths the subgroups do not divide get the portable kernel.
-    assert!(!shaders::recurrent(16, Some(8)).contains("subgroupBroadcast"));
+    assert!(!shaders::recurrent(16, Some(8)).contains("subgroup_invocation_id"));
 }
 
 #[test]
