@@ -145,7 +145,7 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
         )));
     }
     // The output MLP holds 4 frames' hidden layers in workgroup memory and gives each of the
-    // 4 frames' pose values an invocation (generator_output.wgsl).
+    // 4 frames' pose values an invocation (src/output.rs).
     if a.out_hidden > 128 || 4 * a.pose_dim > 256 {
         return Err(GpuError::Unsupported(format!(
             "out_hidden {} (at most 128) or pose_dim {} (at most 64)",

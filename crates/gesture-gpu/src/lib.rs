@@ -13,14 +13,14 @@
 //!    (direction, chunk);
 //! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
 //! 5. - 7. the same three for GRU-2;
-//! 8. `generator_output.wgsl`: output MLP.
+//! 8. the output MLP ([`output`], generated).
 //!
 //! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us, a
 //! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load whose
 //! address is not a compile-time constant is a per-lane gather that costs more than the
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
-//! gathers there), the projection computes 8 x 8 register blocks (16 loads per 256
-//! multiply-adds) with its input frames in workgroup memory read at constant addresses (the
+//! gathers there), the projection computes 8-row x 12-frame register blocks (20 loads per
+//! 384 multiply-adds) with its input frames in workgroup memory read at constant addresses (the
 //! kernel is generated with its loop written out), the recurrence is generated with its dot
 //! products written out so each invocation's weights stay in named values for all 34 steps, and barriers are used only
 //! where the data dependence demands (the recurrence: 1 per step; the LayerNorm reduction).
@@ -38,6 +38,7 @@
 mod device;
 mod error;
 pub mod layout;
+pub mod output;
 pub mod project;
 pub mod recurrent;
 mod sequence;
@@ -57,9 +58,6 @@ pub use sequence::{
     SEQUENCE_DISPATCHES_PER_CHUNK, SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
 };
 
-/// Frames per workgroup of the output MLP (`FRAMES_PER_GROUP` in `generator_output.wgsl`).
-const OUTPUT_FRAMES_PER_GROUP: usize = 4;
-
 /// Compute dispatches per batch of chunks (whatever the batch size).
 pub const DISPATCHES_PER_BATCH: u32 = 8;
 
@@ -76,13 +74,11 @@ pub mod shaders {
     }
     pub const INPUT: &str = with_common!("generator_input.wgsl");
     pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
-    pub const OUTPUT: &str = with_common!("generator_output.wgsl");
     pub const SEED: &str = with_common!("gru_seed.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 4] = [
+    pub const ALL: [(&str, &str); 3] = [
         ("generator_input.wgsl", INPUT),
         ("layer_norm.wgsl", LAYER_NORM),
-        ("generator_output.wgsl", OUTPUT),
         ("gru_seed.wgsl", SEED),
     ];
     /// The prelude alone.
@@ -92,6 +88,12 @@ pub mod shaders {
     /// generated, not a file (see [`crate::project`]).
     pub fn project(in_width: usize) -> String {
         format!("{COMMON}{}", crate::project::source(in_width))
+    }
+
+    /// The output-MLP kernel for GRU width `hidden`, prelude included: generated, not a file
+    /// (see [`crate::output`]); `subgroup_size` as for [`recurrent`].
+    pub fn output(hidden: usize, subgroup_size: Option<usize>) -> String {
+        format!("{COMMON}{}", crate::output::source(hidden, subgroup_size))
     }
 
     /// The GRU recurrence kernel for hidden width `hidden`, prelude included: generated, not
@@ -137,7 +139,8 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
-    /// The subgroup width the recurrence kernel was specialised for, if any.
+    /// The subgroup width the recurrence and output kernels were specialised for (those whose
+    /// shape allows it), if any.
     subgroup_size: Option<usize>,
     /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
     seed_pipeline: wgpu::ComputePipeline,
@@ -321,11 +324,15 @@ impl GpuGenerator {
         let input_pipeline = pipeline("generator_input", shaders::INPUT);
         let project_pipelines =
             [a.gru_input(), h].map(|width| pipeline("gru_project", &shaders::project(width)));
-        let subgroup_size =
-            fixed_subgroup_size(device).filter(|&n| recurrent::supports_subgroup_size(h, n));
-        let recurrent_pipeline = pipeline("gru_recurrent", &shaders::recurrent(h, subgroup_size));
+        // Each subgroup kernel falls back to its portable form where its shape does not fit.
+        let device_subgroups = fixed_subgroup_size(device);
+        let recurrent_pipeline =
+            pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
+        let output_pipeline = pipeline("generator_output", &shaders::output(h, device_subgroups));
+        let subgroup_size = device_subgroups.filter(|&n| {
+            recurrent::supports_subgroup_size(h, n) || output::supports_subgroup_size(h, n)
+        });
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
-        let output_pipeline = pipeline("generator_output", shaders::OUTPUT);
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);
 
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
@@ -368,7 +375,7 @@ impl GpuGenerator {
         stages.push(Stage {
             bind_group: bind(&output_pipeline, &[&xn, &poses]),
             pipeline: output_pipeline,
-            x: t.div_ceil(OUTPUT_FRAMES_PER_GROUP) as u32, // frame blocks
+            x: t.div_ceil(output::FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
             y_block: 1,
         });

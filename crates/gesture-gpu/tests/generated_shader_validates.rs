@@ -1,5 +1,6 @@
-//! The generated recurrence and projection kernels parse and validates with naga (no GPU needed) for the
-//! widths the models use, like the WGSL files under `shaders/` do in the workspace test.
+//! The generated recurrence, projection and output kernels parse and validate with naga (no
+//! GPU needed) for the widths the models use, portable and subgroup variants, like the WGSL
+//! files under `shaders/` do in the workspace test.
 
 use gesture_gpu::shaders;
 
@@ -50,4 +51,25 @@ fn projection_kernel_validates_for_tiny_and_default_widths() {
             panic!("projection kernel for input width {in_width}: {error}");
         }
     }
+}
+
+#[test]
+fn output_kernel_validates_portable_and_with_subgroups() {
+    for hidden in [16, 256] {
+        if let Err(error) = validate(&shaders::output(hidden, None)) {
+            panic!("output kernel for hidden {hidden}: {error}");
+        }
+    }
+    for (hidden, subgroup) in [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)] {
+        let source = shaders::output(hidden, Some(subgroup));
+        assert!(
+            source.contains("subgroup_invocation_id"),
+            "{hidden}/{subgroup}"
+        );
+        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
+            panic!("output kernel for hidden {hidden}, subgroups of {subgroup}: {error}");
+        }
+    }
+    // Widths the subgroups do not divide get the portable kernel.
+    assert!(!shaders::output(16, Some(8)).contains("subgroup_invocation_id"));
 }
