@@ -7,7 +7,7 @@
 // Why: in a file the chunks are chained (chunk k's seed poses are chunk k-1's last generated
 // frames), but GRU-1's input is [audio MLP, noise MLP, seed pose] and the seed part is zero
 // after the first seed_frames frames. So the input MLPs and the input projection of all of a
-// file's chunks run up front as one large batch with zero seeds (generator_input.wgsl and
+// file's chunks run up front as one large batch with zero seeds (the input-MLP kernel and
 // the projection kernel at B = the number of chunks: the biases are in there once), and only this
 // small term (seed_frames x 6H rows of pose_dim multiply-adds, about 1% of the projection)
 // stays on the sequential path, reading the seed where the previous chunk wrote it: no CPU

@@ -6,7 +6,8 @@
 //! a batch of up to `max_batch` chunks (several seeds, or any chunks whose seed poses are known)
 //! in one submission of [`DISPATCHES_PER_BATCH`] dispatches:
 //!
-//! 1. `generator_input.wgsl`: audio and noise MLPs and the seed poses into GRU-1 input frames;
+//! 1. the input MLPs ([`input`], generated): audio and noise MLPs and the seed poses into GRU-1
+//!    input frames;
 //! 2. the GRU-1 input projections of all frames and both directions ([`project`], generated
 //!    for the layer's input width);
 //! 3. the GRU-1 recurrence ([`recurrent`], generated for the hidden width), one workgroup per
@@ -37,6 +38,7 @@
 
 mod device;
 mod error;
+pub mod input;
 pub mod layout;
 pub mod output;
 pub mod project;
@@ -72,15 +74,10 @@ pub mod shaders {
             )
         };
     }
-    pub const INPUT: &str = with_common!("generator_input.wgsl");
     pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
     pub const SEED: &str = with_common!("gru_seed.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 3] = [
-        ("generator_input.wgsl", INPUT),
-        ("layer_norm.wgsl", LAYER_NORM),
-        ("gru_seed.wgsl", SEED),
-    ];
+    pub const ALL: [(&str, &str); 2] = [("layer_norm.wgsl", LAYER_NORM), ("gru_seed.wgsl", SEED)];
     /// The prelude alone.
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
 
@@ -88,6 +85,12 @@ pub mod shaders {
     /// generated, not a file (see [`crate::project`]).
     pub fn project(in_width: usize) -> String {
         format!("{COMMON}{}", crate::project::source(in_width))
+    }
+
+    /// The input-MLP kernel for these layer widths, prelude included: generated, not a file
+    /// (see [`crate::input`]); `subgroup_size` as for [`recurrent`].
+    pub fn input(widths: crate::input::Widths, subgroup_size: Option<usize>) -> String {
+        format!("{COMMON}{}", crate::input::source(widths, subgroup_size))
     }
 
     /// The output-MLP kernel for GRU width `hidden`, prelude included: generated, not a file
@@ -139,8 +142,8 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
-    /// The subgroup width the recurrence and output kernels were specialised for (those whose
-    /// shape allows it), if any.
+    /// The subgroup width the generated kernels were specialised for (those whose shape allows
+    /// it), if any.
     subgroup_size: Option<usize>,
     /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
     seed_pipeline: wgpu::ComputePipeline,
@@ -321,7 +324,6 @@ impl GpuGenerator {
                 cache: None,
             })
         };
-        let input_pipeline = pipeline("generator_input", shaders::INPUT);
         let project_pipelines =
             [a.gru_input(), h].map(|width| pipeline("gru_project", &shaders::project(width)));
         // Each subgroup kernel falls back to its portable form where its shape does not fit.
@@ -329,8 +331,23 @@ impl GpuGenerator {
         let recurrent_pipeline =
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
         let output_pipeline = pipeline("generator_output", &shaders::output(h, device_subgroups));
+        let widths = input::Widths {
+            audio_hidden: a.audio_hidden,
+            audio_out: a.audio_out,
+            noise_hidden: a.noise_hidden,
+            noise_out: a.noise_out,
+        };
+        let input_pipeline = pipeline("generator_input", &shaders::input(widths, device_subgroups));
         let subgroup_size = device_subgroups.filter(|&n| {
-            recurrent::supports_subgroup_size(h, n) || output::supports_subgroup_size(h, n)
+            recurrent::supports_subgroup_size(h, n)
+                || output::supports_subgroup_size(h, n)
+                || input::supports_subgroup_size(
+                    a.audio_hidden,
+                    a.audio_out,
+                    a.noise_hidden,
+                    a.noise_out,
+                    n,
+                )
         });
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);
@@ -343,7 +360,7 @@ impl GpuGenerator {
         let mut stages = vec![Stage {
             bind_group: bind(&input_pipeline, &[&inputs, &x0]),
             pipeline: input_pipeline,
-            x: t as u32, // frames
+            x: t.div_ceil(input::FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
             y_block: 1,
         }];

@@ -6,7 +6,7 @@
 //! [`SEQUENCE_SEGMENT_CHUNKS`] chunks, one submission records:
 //!
 //! 1. up front, [`SEQUENCE_DISPATCHES_PER_SEGMENT`] dispatches at B = the segment's chunks:
-//!    the input MLPs (`generator_input.wgsl`) and GRU-1's input projection
+//!    the input MLPs (`input.rs`) and GRU-1's input projection
 //!    ([`crate::project`]) with zero seeds, biases included;
 //! 2. per chunk, a copy of its GRU-1 projections into the ordinary path's buffer, then
 //!    [`SEQUENCE_DISPATCHES_PER_CHUNK`] dispatches: `gru_seed.wgsl` adds the seed-pose term

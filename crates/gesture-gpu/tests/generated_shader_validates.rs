@@ -73,3 +73,34 @@ fn output_kernel_validates_portable_and_with_subgroups() {
     // Widths the subgroups do not divide get the portable kernel.
     assert!(!shaders::output(16, Some(8)).contains("subgroup_invocation_id"));
 }
+
+#[test]
+fn input_kernel_validates_portable_and_with_subgroups() {
+    use gesture_gpu::input::Widths;
+    let tiny = Widths {
+        audio_hidden: 8,
+        audio_out: 8,
+        noise_hidden: 8,
+        noise_out: 8,
+    };
+    let default = Widths {
+        audio_hidden: 64,
+        audio_out: 128,
+        noise_hidden: 64,
+        noise_out: 128,
+    };
+    for widths in [tiny, default] {
+        if let Err(error) = validate(&shaders::input(widths, None)) {
+            panic!("input kernel for {widths:?}: {error}");
+        }
+    }
+    for subgroup in [4, 8, 16] {
+        let source = shaders::input(default, Some(subgroup));
+        assert!(source.contains("subgroup_invocation_id"), "{subgroup}");
+        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
+            panic!("input kernel for subgroups of {subgroup}: {error}");
+        }
+    }
+    // Widths the subgroups do not divide get the portable kernel.
+    assert!(!shaders::input(tiny, Some(8)).contains("subgroup_invocation_id"));
+}
