@@ -44,7 +44,8 @@ pub struct BenchGeneratorArgs {
     /// Skip the PyTorch baseline.
     #[arg(long)]
     pub no_torch: bool,
-    /// Also time the GPU dispatches one by one (B=1 and B=--batch), by running the first k.
+    /// Also time each GPU kernel alone (B=1 and B=--batch): 21 dispatches of it back to back
+    /// in one pass minus one, so the submission around it cancels out.
     #[arg(long)]
     pub stages: bool,
 }
