@@ -18,8 +18,10 @@
 # runs data parallel under torchrun (one process per GPU, or gloo processes on a CPU); EXTRA
 # holds further `--set` options for both trainings, e.g. EXTRA="--set train.n_critic=5".
 # The bundled model was trained with
-#   TRAIN_MINUTES=75 BASELINE_MINUTES=12 OMP_NUM_THREADS=1 \
+#   TRAIN_MINUTES=125 BASELINE_MINUTES=12 OMP_NUM_THREADS=1 \
 #   EXTRA="--set train.n_critic=5 --set train.batch_size=64 --set train.threads=1"
+# (in three sittings: the limit counts the run's whole training time, so running the script
+# again with a higher TRAIN_MINUTES resumes and continues the same run).
 # (a step of the authors' batch 128 / n_critic 10 takes about 12 s on a 2-core CPU).
 # Every step is skipped when its output exists, and a training that was interrupted resumes
 # exactly, so the script can simply be run again.

@@ -125,6 +125,40 @@ struct Stage {
     y_block: u32,
 }
 
+impl Stage {
+    /// Records this dispatch for a batch of `chunks`, with `bind` in place of the stage's own
+    /// bind group where given.
+    fn record(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        chunks: u32,
+        bind: Option<&wgpu::BindGroup>,
+    ) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, bind.unwrap_or(&self.bind_group), &[]);
+        let y = (self.y_per_chunk * chunks).div_ceil(self.y_block);
+        pass.dispatch_workgroups(self.x, y, 1);
+    }
+}
+
+/// A new command encoder labelled `label`.
+fn encoder(device: &wgpu::Device, label: &str) -> wgpu::CommandEncoder {
+    device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+}
+
+/// Records one compute pass into `encoder`, its commands issued by `record`.
+fn record_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    label: &str,
+    record: impl FnOnce(&mut wgpu::ComputePass<'_>),
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some(label),
+        timestamp_writes: None,
+    });
+    record(&mut pass);
+}
+
 /// The generator on the GPU.
 pub struct GpuGenerator {
     device: wgpu::Device,
@@ -456,23 +490,12 @@ impl GpuGenerator {
             ))
         })?;
         let n = batch.len() as u32;
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("generator stage"),
-            });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("generator stage"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&stage.pipeline);
-            pass.set_bind_group(0, &stage.bind_group, &[]);
-            let y = (stage.y_per_chunk * n).div_ceil(stage.y_block);
+        let mut encoder = encoder(&self.device, "generator stage");
+        record_pass(&mut encoder, "generator stage", |pass| {
             for _ in 0..repeats {
-                pass.dispatch_workgroups(stage.x, y, 1);
+                stage.record(pass, n, None);
             }
-        }
+        });
         self.queue.submit([encoder.finish()]);
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
@@ -547,23 +570,12 @@ impl GpuGenerator {
         self.queue
             .write_buffer(&self.dims_buffer, 0, bytemuck::bytes_of(&dims));
 
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("generator"),
-            });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("generator"),
-                timestamp_writes: None,
-            });
+        let mut encoder = encoder(&self.device, "generator");
+        record_pass(&mut encoder, "generator", |pass| {
             for stage in &self.stages {
-                pass.set_pipeline(&stage.pipeline);
-                pass.set_bind_group(0, &stage.bind_group, &[]);
-                let y = (stage.y_per_chunk * n as u32).div_ceil(stage.y_block);
-                pass.dispatch_workgroups(stage.x, y, 1);
+                stage.record(pass, n as u32, None);
             }
-        }
+        });
         let bytes = (n * a.chunk_frames * a.pose_dim * 4) as u64;
         encoder.copy_buffer_to_buffer(&self.poses, 0, &self.staging, 0, bytes);
         self.queue.submit([encoder.finish()]);

@@ -24,7 +24,7 @@
 use gesture_model::{ModelError, SequenceChunk};
 
 use crate::layout::{input_layout, Dims, InputLayout};
-use crate::{bind_group, storage, GpuError, GpuGenerator};
+use crate::{bind_group, encoder, record_pass, storage, GpuError, GpuGenerator};
 
 /// Chunks per submission of [`GpuGenerator::run_sequence`] (96 s of audio at the default hop);
 /// longer sequences take several submissions, the seed carried over on the device.
@@ -186,44 +186,27 @@ impl GpuGenerator {
         self.queue
             .write_buffer(&res.dims, 0, bytemuck::bytes_of(&dims));
 
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("generator sequence"),
-            });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("sequence inputs"),
-                timestamp_writes: None,
-            });
+        let mut encoder = encoder(&self.device, "generator sequence");
+        record_pass(&mut encoder, "sequence inputs", |pass| {
             for (stage, bind) in self.stages[..FIRST_PER_CHUNK_STAGE]
                 .iter()
                 .zip([&res.input_bind, &res.project_bind])
             {
-                pass.set_pipeline(&stage.pipeline);
-                pass.set_bind_group(0, bind, &[]);
-                let y = (stage.y_per_chunk * n as u32).div_ceil(stage.y_block);
-                pass.dispatch_workgroups(stage.x, y, 1);
+                stage.record(pass, n as u32, Some(bind));
             }
-        }
+        });
         let g1_bytes = (t * 6 * h * 4) as u64;
         let pose_bytes = (t * p * 4) as u64;
         for k in 0..n as u64 {
             encoder.copy_buffer_to_buffer(&res.g1, k * g1_bytes, &self.g, 0, g1_bytes);
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("sequence chunk"),
-                    timestamp_writes: None,
-                });
+            record_pass(&mut encoder, "sequence chunk", |pass| {
                 pass.set_pipeline(&self.seed_pipeline);
                 pass.set_bind_group(0, &res.seed_bind, &[]);
                 pass.dispatch_workgroups((6 * h).div_ceil(64) as u32, a.seed_frames as u32, 1);
                 for stage in &self.stages[FIRST_PER_CHUNK_STAGE..] {
-                    pass.set_pipeline(&stage.pipeline);
-                    pass.set_bind_group(0, &stage.bind_group, &[]);
-                    pass.dispatch_workgroups(stage.x, stage.y_per_chunk.div_ceil(stage.y_block), 1);
+                    stage.record(pass, 1, None);
                 }
-            }
+            });
             encoder.copy_buffer_to_buffer(&self.poses, 0, &res.poses, k * pose_bytes, pose_bytes);
         }
         let bytes = n as u64 * pose_bytes;

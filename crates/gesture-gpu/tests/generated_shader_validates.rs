@@ -27,17 +27,27 @@ fn recurrent_kernel_validates_for_tiny_and_default_widths() {
     }
 }
 
+/// The subgroup variant a generator gives for a width and subgroup width is one (it reads
+/// the lane builtin) and validates with naga's subgroup capability.
+fn check_subgroup_variant(kernel: &str, source: String, what: &str) {
+    assert!(
+        source.contains("subgroup_invocation_id"),
+        "{kernel} kernel ({what}): not the subgroup variant"
+    );
+    if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
+        panic!("{kernel} kernel ({what}): {error}");
+    }
+}
+
+/// (hidden width, subgroup width) pairs of the hidden-width kernels' subgroup tests.
+const SUBGROUP_CASES: [(usize, usize); 6] =
+    [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)];
+
 #[test]
 fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
-    for (hidden, subgroup) in [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)] {
-        let source = shaders::recurrent(hidden, Some(subgroup));
-        assert!(
-            source.contains("subgroup_invocation_id"),
-            "{hidden}/{subgroup}"
-        );
-        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
-            panic!("recurrent kernel for hidden {hidden}, subgroups of {subgroup}: {error}");
-        }
+    for (hidden, n) in SUBGROUP_CASES {
+        let what = format!("hidden {hidden}, subgroups of {n}");
+        check_subgroup_variant("recurrent", shaders::recurrent(hidden, Some(n)), &what);
     }
     // Widths the subgroups do not divide get the portable kernel.
     assert!(!shaders::recurrent(16, Some(8)).contains("subgroup_invocation_id"));
@@ -60,15 +70,9 @@ fn output_kernel_validates_portable_and_with_subgroups() {
             panic!("output kernel for hidden {hidden}: {error}");
         }
     }
-    for (hidden, subgroup) in [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)] {
-        let source = shaders::output(hidden, Some(subgroup));
-        assert!(
-            source.contains("subgroup_invocation_id"),
-            "{hidden}/{subgroup}"
-        );
-        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
-            panic!("output kernel for hidden {hidden}, subgroups of {subgroup}: {error}");
-        }
+    for (hidden, n) in SUBGROUP_CASES {
+        let what = format!("hidden {hidden}, subgroups of {n}");
+        check_subgroup_variant("output", shaders::output(hidden, Some(n)), &what);
     }
     // Widths the subgroups do not divide get the portable kernel.
     assert!(!shaders::output(16, Some(8)).contains("subgroup_invocation_id"));
@@ -94,12 +98,9 @@ fn input_kernel_validates_portable_and_with_subgroups() {
             panic!("input kernel for {widths:?}: {error}");
         }
     }
-    for subgroup in [4, 8, 16] {
-        let source = shaders::input(default, Some(subgroup));
-        assert!(source.contains("subgroup_invocation_id"), "{subgroup}");
-        if let Err(error) = validate_with(&source, naga::valid::Capabilities::SUBGROUP) {
-            panic!("input kernel for subgroups of {subgroup}: {error}");
-        }
+    for n in [4, 8, 16] {
+        let what = format!("subgroups of {n}");
+        check_subgroup_variant("input", shaders::input(default, Some(n)), &what);
     }
     // Widths the subgroups do not divide get the portable kernel.
     assert!(!shaders::input(tiny, Some(8)).contains("subgroup_invocation_id"));
