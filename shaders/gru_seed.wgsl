@@ -29,7 +29,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let pose_quads = dims.pose_dim / 4u;
     // The seed columns follow the audio and noise features in each W_ih row (quad-aligned).
-    let w0 = layer.w_ih / 4u + row * (layer.in_width / 4u) + (dims.audio_out + dims.noise_out) / 4u;
+    let w0 = layer.w_ih / 4u + row * layer.w_ih_row_quads + (dims.audio_out + dims.noise_out) / 4u;
     let p0 = (dims.frames - dims.seed_frames + t) * pose_quads;
     var acc = vec4<f32>(0.0);
     for (var k = 0u; k < pose_quads; k = k + 1u) {

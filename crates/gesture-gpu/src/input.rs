@@ -77,7 +77,19 @@ impl Widths {
 /// A second-layer dot product over `quads` hidden quads starting at the WGSL expression
 /// `base` (in `hidden`), into `acc`, with weight row quads from `w_row`.
 fn dot_loop(s: &mut String, acc: &str, base: &str, quads: usize, subgroup_size: Option<usize>) {
+    // Rows of an even number of quads start on even quads (tensors are aligned to them), so
+    // their weights come in pairs, one texel each where they are packed f16.
+    let pairs = quads.is_multiple_of(2);
     match subgroup_size {
+        None if pairs => {
+            let _ = writeln!(
+                s,
+                "        for (var k = 0u; k < {quads}u; k = k + 2u) {{
+            let wp = wq2((w_row + k) / 2u);
+            {acc} = {acc} + wp[0] * hidden[{base} + k] + wp[1] * hidden[{base} + k + 1u];
+        }}"
+            );
+        }
         None => {
             let _ = writeln!(
                 s,
@@ -94,10 +106,19 @@ fn dot_loop(s: &mut String, acc: &str, base: &str, quads: usize, subgroup_size: 
                     run * n
                 );
                 for l in 0..n {
+                    let k = run * n + l;
+                    let fetch = if pairs {
+                        if k % 2 == 0 {
+                            let _ =
+                                writeln!(s, "            let wp{k} = wq2((w_row + {k}u) / 2u);");
+                        }
+                        format!("wp{}[{}]", k - k % 2, k % 2)
+                    } else {
+                        format!("wq(w_row + {k}u)")
+                    };
                     let _ = writeln!(
                         s,
-                        "            {acc} = {acc} + wq(w_row + {}u) * subgroupBroadcast(v, {l}u);",
-                        run * n + l
+                        "            {acc} = {acc} + {fetch} * subgroupBroadcast(v, {l}u);"
                     );
                 }
                 s.push_str("        }\n");

@@ -21,9 +21,9 @@ pub const MAX_HIDDEN: usize = 256;
 /// `generator_common.wgsl` is its base-2 logarithm.
 pub const WEIGHT_TEXTURE_WIDTH: u32 = 2048;
 
-/// The weight texture's height for `floats` packed floats (at least one row).
-pub fn weight_texture_height(floats: usize) -> u32 {
-    (floats.div_ceil(4) as u32)
+/// The weight texture's height for `words` 32-bit words (four per texel; at least one row).
+pub fn weight_texture_height(words: usize) -> u32 {
+    (words.div_ceil(4) as u32)
         .div_ceil(WEIGHT_TEXTURE_WIDTH)
         .max(1)
 }
@@ -73,7 +73,95 @@ pub struct Layer {
     pub b_hh: u32,
     pub gamma: u32,
     pub beta: u32,
-    pub _pad0: u32,
+    /// Quads per row of `w_ih` ([`w_ih_row_quads`]).
+    pub w_ih_row_quads: u32,
+}
+
+/// Quads per row of a GRU layer's packed `w_ih`: the input width's, rounded up to even so that
+/// every row starts on an even quad and the projection can fetch its quads in pairs.
+pub fn w_ih_row_quads(in_width: usize) -> usize {
+    in_width.div_ceil(4).next_multiple_of(2)
+}
+
+/// The prelude's weight-access section for packed f16 texels (rgba32uint, two quads of halves
+/// per texel), which replaces the f32 one between its `begin weight access` and
+/// `end weight access` lines (see [`with_weight_format`]).
+pub const PACKED_F16_ACCESS: &str = "\
+// begin weight access (packed f16 texels: quads 2t and 2t + 1 in texel t)
+@group(0) @binding(1) var weights: texture_2d<u32>;
+
+fn halves(u: vec2<u32>) -> vec4<f32> {
+    return vec4<f32>(unpack2x16float(u.x), unpack2x16float(u.y));
+}
+
+fn wq(q: u32) -> vec4<f32> {
+    let t = textureLoad(weights, texel(q >> 1u), 0);
+    return halves(select(t.xy, t.zw, (q & 1u) == 1u));
+}
+
+// Quads 2p and 2p + 1, one texel fetch.
+fn wq2(p: u32) -> mat2x4<f32> {
+    let t = textureLoad(weights, texel(p), 0);
+    return mat2x4<f32>(halves(t.xy), halves(t.zw));
+}
+// end weight access
+";
+
+/// How the weights are stored in the texture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightFormat {
+    /// rgba32float, one quad per texel.
+    F32,
+    /// rgba32uint, two quads of f16 per texel: only when every weight is exactly an f16.
+    PackedF16,
+}
+
+/// `source` (a kernel with the f32 prelude) for weights stored as `format`.
+pub fn with_weight_format(source: &str, format: WeightFormat) -> String {
+    const BEGIN: &str = "// begin weight access";
+    const END: &str = "// end weight access\n";
+    match (format, source.find(BEGIN), source.find(END)) {
+        (WeightFormat::PackedF16, Some(begin), Some(end)) if begin < end => format!(
+            "{}{PACKED_F16_ACCESS}{}",
+            &source[..begin],
+            &source[end + END.len()..]
+        ),
+        _ => source.to_string(),
+    }
+}
+
+/// The f16 bits of `x` if it is exactly representable as an f16 (finite), else `None`.
+pub fn exact_f16(x: f32) -> Option<u16> {
+    let bits = x.to_bits();
+    let sign = ((bits >> 16) & 0x8000) as u16;
+    let exponent = ((bits >> 23) & 0xff) as i32 - 127;
+    let mantissa = bits & 0x7f_ffff;
+    let half = if x == 0.0 {
+        sign
+    } else if (-14..=15).contains(&exponent) {
+        sign | (((exponent + 15) as u16) << 10) | (mantissa >> 13) as u16
+    } else if (-24..-14).contains(&exponent) {
+        // Subnormal: x = m * 2^-24 with m = (1.mantissa) * 2^(exponent + 24).
+        sign | ((mantissa | 0x80_0000) >> (-exponent - 1) as u32) as u16
+    } else {
+        return None;
+    };
+    (gesture_model::weights::f16_to_f32(half).to_bits() == bits).then_some(half)
+}
+
+/// The packed floats as f16 texels (rgba32uint, quads 2t and 2t + 1 in texel t), if every
+/// one of them is exactly an f16.
+pub fn pack_f16_texels(data: &[f32]) -> Option<Vec<u32>> {
+    let mut out = Vec::with_capacity(data.len().div_ceil(2));
+    for pair in data.chunks(2) {
+        let lo = exact_f16(pair[0])? as u32;
+        let hi = match pair.get(1) {
+            Some(&x) => exact_f16(x)? as u32,
+            None => 0,
+        };
+        out.push(lo | (hi << 16));
+    }
+    Some(out)
 }
 
 /// Packed weights and the offsets of each tensor.
@@ -83,10 +171,14 @@ pub struct PackedWeights {
     pub layers: [Layer; 2],
 }
 
+/// Floats a tensor's offset is a multiple of: an even quad, so quad pairs share a texel of the
+/// packed-f16 texture.
+const TENSOR_ALIGN: usize = 8;
+
 fn push(data: &mut Vec<f32>, values: &[f32]) -> u32 {
     let offset = data.len() as u32;
     data.extend_from_slice(values);
-    data.resize(data.len().next_multiple_of(4), 0.0);
+    data.resize(data.len().next_multiple_of(TENSOR_ALIGN), 0.0);
     offset
 }
 
@@ -97,16 +189,32 @@ fn push_pair(data: &mut Vec<f32>, a: &[f32], b: &[f32]) -> u32 {
     offset
 }
 
+/// Both directions' `w_ih` (rows of `in_width`), each row padded with zeros to
+/// [`w_ih_row_quads`] quads.
+fn push_w_ih(data: &mut Vec<f32>, gru: &BiGru) -> u32 {
+    let stride = 4 * w_ih_row_quads(gru.input);
+    let offset = data.len() as u32;
+    for matrix in [&gru.forward.w_ih, &gru.reverse.w_ih] {
+        for row in matrix.chunks_exact(gru.input) {
+            let start = data.len();
+            data.extend_from_slice(row);
+            data.resize(start + stride, 0.0);
+        }
+    }
+    data.resize(data.len().next_multiple_of(TENSOR_ALIGN), 0.0);
+    offset
+}
+
 fn pack_layer(data: &mut Vec<f32>, gru: &BiGru, gamma: &[f32], beta: &[f32]) -> Layer {
     Layer {
         in_width: gru.input as u32,
-        w_ih: push_pair(data, &gru.forward.w_ih, &gru.reverse.w_ih),
+        w_ih_row_quads: w_ih_row_quads(gru.input) as u32,
+        w_ih: push_w_ih(data, gru),
         b_ih: push_pair(data, &gru.forward.b_ih, &gru.reverse.b_ih),
         w_hh: push_pair(data, &gru.forward.w_hh, &gru.reverse.w_hh),
         b_hh: push_pair(data, &gru.forward.b_hh, &gru.reverse.b_hh),
         gamma: push(data, gamma),
         beta: push(data, beta),
-        _pad0: 0,
     }
 }
 
@@ -219,5 +327,44 @@ pub fn input_layout(a: &Architecture, max_batch: usize) -> InputLayout {
         z,
         seed,
         len,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gesture_model::weights::f16_to_f32;
+
+    #[test]
+    fn every_finite_f16_packs_exactly_and_other_floats_do_not() {
+        for bits in 0..=u16::MAX {
+            let x = f16_to_f32(bits);
+            if x.is_finite() {
+                assert_eq!(exact_f16(x), Some(bits), "{bits:#06x} = {x}");
+            } else {
+                assert_eq!(exact_f16(x), None, "{bits:#06x}");
+            }
+        }
+        for x in [0.1f32, 1e-9, 70000.0, 1.0 + f32::EPSILON, f32::NAN] {
+            assert_eq!(exact_f16(x), None, "{x}");
+        }
+        assert_eq!(
+            pack_f16_texels(&[1.0, -2.0, 0.5]),
+            Some(vec![0xc000_3c00, 0x3800])
+        );
+        assert_eq!(pack_f16_texels(&[1.0, 0.1]), None);
+    }
+
+    #[test]
+    fn the_packed_format_swaps_the_prelude_weight_section_only() {
+        let f32_source = crate::shaders::LAYER_NORM;
+        assert!(f32_source.contains("texture_2d<f32>"));
+        let packed = with_weight_format(f32_source, WeightFormat::PackedF16);
+        assert!(packed.contains("texture_2d<u32>") && !packed.contains("texture_2d<f32>"));
+        assert!(packed.contains("fn main(") && packed.contains("struct Layer {"));
+        assert_eq!(
+            with_weight_format(f32_source, WeightFormat::F32),
+            f32_source
+        );
     }
 }

@@ -20,7 +20,8 @@
 //! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load whose
 //! address is not a compile-time constant is a per-lane gather that costs more than the
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
-//! gathers there), the projection computes 8-row x 12-frame register blocks (20 loads per
+//! gathers there; packed two quads of f16 per texel where every weight is exactly an f16, as in
+//! the bundled model, so the kernels that stream weights fetch each texel once for two quads), the projection computes 8-row x 12-frame register blocks (20 loads per
 //! 384 multiply-adds) with its input frames in workgroup memory read at constant addresses (the
 //! kernel is generated with its loop written out), the recurrence is generated with its dot
 //! products written out so each invocation's weights stay in named values for all 34 steps, and barriers are used only
@@ -55,7 +56,7 @@ use wgpu::util::DeviceExt;
 
 pub use device::{headless_device, headless_device_with, HeadlessDevice};
 pub use error::GpuError;
-use layout::{input_layout, pack, Dims, InputLayout};
+use layout::{input_layout, pack, Dims, InputLayout, WeightFormat};
 pub use sequence::{
     SEQUENCE_DISPATCHES_PER_CHUNK, SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
 };
@@ -176,6 +177,8 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
+    /// How the weights are stored in the texture.
+    weight_format: WeightFormat,
     /// The subgroup width the generated kernels were specialised for (those whose shape allows
     /// it), if any.
     subgroup_size: Option<usize>,
@@ -245,22 +248,37 @@ fn storage(
     })
 }
 
-/// Uploads the packed weights as the rgba32float texture the kernels read (see `layout`).
+/// Uploads the packed weights as the texture the kernels read (see `layout`): packed f16
+/// where every weight is exactly an f16 (two quads per texel, half the fetches), else
+/// rgba32float.
 fn weight_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     packed: &[f32],
-) -> Result<wgpu::TextureView, GpuError> {
+) -> Result<(wgpu::TextureView, WeightFormat), GpuError> {
+    // Four u32 words per texel either way: four floats, or eight halves.
+    let (format, texture_format, words): (_, _, Vec<u32>) = match layout::pack_f16_texels(packed) {
+        Some(words) => (
+            WeightFormat::PackedF16,
+            wgpu::TextureFormat::Rgba32Uint,
+            words,
+        ),
+        None => (
+            WeightFormat::F32,
+            wgpu::TextureFormat::Rgba32Float,
+            packed.iter().map(|x| x.to_bits()).collect(),
+        ),
+    };
     let width = layout::WEIGHT_TEXTURE_WIDTH;
-    let height = layout::weight_texture_height(packed.len());
+    let height = layout::weight_texture_height(words.len());
     let max = device.limits().max_texture_dimension_2d;
     if height > max {
         return Err(GpuError::Unsupported(format!(
             "the weights need a texture {height} texels high, the device allows {max}"
         )));
     }
-    let mut data = packed.to_vec();
-    data.resize((width * height * 4) as usize, 0.0);
+    let mut data = words;
+    data.resize((width * height * 4) as usize, 0);
     let size = wgpu::Extent3d {
         width,
         height,
@@ -272,7 +290,7 @@ fn weight_texture(
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
+        format: texture_format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
@@ -286,7 +304,7 @@ fn weight_texture(
         },
         size,
     );
-    Ok(texture.create_view(&Default::default()))
+    Ok((texture.create_view(&Default::default()), format))
 }
 
 impl GpuGenerator {
@@ -302,7 +320,7 @@ impl GpuGenerator {
         let packed = pack(weights, max_batch)?;
         let a = &weights.arch;
         let (t, h) = (a.chunk_frames, a.gru_hidden);
-        let weight_view = weight_texture(device, queue, &packed.data)?;
+        let (weight_view, weight_format) = weight_texture(device, queue, &packed.data)?;
         let uniform = |label: &str, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -342,6 +360,7 @@ impl GpuGenerator {
         });
 
         let module = |label: &str, source: &str| {
+            let source = layout::with_weight_format(source, weight_format);
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
@@ -447,6 +466,7 @@ impl GpuGenerator {
             staging,
             stages,
             seed_pipeline,
+            weight_format,
             subgroup_size,
             sequence: None,
         })
@@ -456,6 +476,12 @@ impl GpuGenerator {
     /// memory only (no `subgroups` feature on the device, or no fixed width).
     pub fn subgroup_size(&self) -> Option<usize> {
         self.subgroup_size
+    }
+
+    /// How the weights are stored on the device (packed f16 where every weight is exactly an
+    /// f16, like the bundled model's).
+    pub fn weight_format(&self) -> WeightFormat {
+        self.weight_format
     }
 
     /// Largest batch one submission takes; [`GpuGenerator::run`] splits larger ones.

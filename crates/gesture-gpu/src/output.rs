@@ -82,7 +82,20 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     var a3 = vec4<f32>(0.0);
 "
     );
+    // Rows of an even number of quads start on even quads (tensors are aligned to them), so
+    // their weights come in pairs, one texel each where they are packed f16.
+    let pairs = (hidden / 4).is_multiple_of(2);
     match subgroup_size {
+        None if pairs => s.push_str(
+            "    for (var k = 0u; k < in_quads; k = k + 2u) {
+        let wp = wq2((w_base + k) / 2u);
+        a0 = a0 + wp[0] * x[x0 + k] + wp[1] * x[x0 + k + 1u];
+        a1 = a1 + wp[0] * x[x1 + k] + wp[1] * x[x1 + k + 1u];
+        a2 = a2 + wp[0] * x[x2 + k] + wp[1] * x[x2 + k + 1u];
+        a3 = a3 + wp[0] * x[x3 + k] + wp[1] * x[x3 + k + 1u];
+    }
+",
+        ),
         None => s.push_str(
             "    for (var k = 0u; k < in_quads; k = k + 1u) {
         let wk = wq(w_base + k);
@@ -103,10 +116,23 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let v3 = x[x3 + k0 + lane];"
             );
             for l in 0..n {
+                // n is even here (it divides 256 and is above 1, or the run is one lane).
+                let fetch = if n % 2 == 0 {
+                    if l % 2 == 0 {
+                        let _ = writeln!(
+                            s,
+                            "        let wp{l} = wq2((w_base + k0) / 2u + {}u);",
+                            l / 2
+                        );
+                    }
+                    format!("wp{}[{}]", l - l % 2, l % 2)
+                } else {
+                    format!("wq(w_base + k0 + {l}u)")
+                };
                 let _ = writeln!(
                     s,
                     "        {{
-            let wk = wq(w_base + k0 + {l}u);
+            let wk = {fetch};
             a0 = a0 + wk * subgroupBroadcast(v0, {l}u);
             a1 = a1 + wk * subgroupBroadcast(v1, {l}u);
             a2 = a2 + wk * subgroupBroadcast(v2, {l}u);

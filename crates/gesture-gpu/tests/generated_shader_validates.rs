@@ -105,3 +105,32 @@ fn input_kernel_validates_portable_and_with_subgroups() {
     // Widths the subgroups do not divide get the portable kernel.
     assert!(!shaders::input(tiny, Some(8)).contains("subgroup_invocation_id"));
 }
+
+#[test]
+fn every_kernel_validates_with_packed_f16_weights() {
+    use gesture_gpu::layout::{with_weight_format, WeightFormat};
+    let default = gesture_gpu::input::Widths {
+        audio_hidden: 64,
+        audio_out: 128,
+        noise_hidden: 64,
+        noise_out: 128,
+    };
+    let mut sources: Vec<(String, String)> = shaders::ALL
+        .iter()
+        .map(|&(name, source)| (name.to_string(), source.to_string()))
+        .collect();
+    sources.push(("projection 292".into(), shaders::project(292)));
+    sources.push(("projection 256".into(), shaders::project(256)));
+    sources.push(("recurrent".into(), shaders::recurrent(256, None)));
+    sources.push(("input".into(), shaders::input(default, None)));
+    sources.push(("output".into(), shaders::output(256, None)));
+    for (name, source) in sources {
+        let packed = with_weight_format(&source, WeightFormat::PackedF16);
+        assert!(packed.contains("texture_2d<u32>"), "{name}");
+        // unpack2x16float: core WGSL, a naga capability every compute backend grants.
+        let capabilities = naga::valid::Capabilities::SHADER_FLOAT16_IN_FLOAT32;
+        if let Err(error) = validate_with(&packed, capabilities) {
+            panic!("{name} with packed f16 weights: {error}");
+        }
+    }
+}

@@ -6,6 +6,7 @@
 
 use std::path::PathBuf;
 
+use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{
     headless_device, headless_device_with, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS,
 };
@@ -94,6 +95,10 @@ fn check_on(gpu: &HeadlessDevice, model: &Model, batch: usize, max_batch: usize)
         .collect();
     let got = generator.run(&inputs).expect("runs");
     let diff = max_diff(&got, &want);
+    // The bundled model is f16 and travels packed; the tiny one is f32.
+    let packed = model.manifest.dtype == "f16";
+    let format = generator.weight_format();
+    assert_eq!(format == WeightFormat::PackedF16, packed, "{format:?}");
     let subgroups = generator.subgroup_size();
     eprintln!(
         "batch {batch} (max {max_batch}, subgroups {subgroups:?}): max |GPU - CPU| = {diff:e}"

@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{
     headless_device, GpuGenerator, DISPATCHES_PER_BATCH, SEQUENCE_DISPATCHES_PER_CHUNK,
     SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
@@ -128,8 +129,12 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                 Some(n) => format!("subgroups of {n}"),
                 None => "no subgroups".to_string(),
             };
+            let weights = match gpu1.weight_format() {
+                WeightFormat::PackedF16 => "weights packed f16",
+                WeightFormat::F32 => "weights f32",
+            };
             let note = format!(
-                "{DISPATCHES_PER_BATCH} dispatches per batch, on {} ({subgroups})",
+                "{DISPATCHES_PER_BATCH} dispatches per batch, on {} ({subgroups}, {weights})",
                 d.info.name
             );
             row(
