@@ -17,14 +17,16 @@
 //! 8. the output MLP ([`output`], generated).
 //!
 //! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us, a
-//! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load whose
-//! address is not a compile-time constant is a per-lane gather that costs more than the
+//! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load from
+//! storage or workgroup memory is a loop over the SIMD lanes that costs more than the
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
 //! gathers there; packed two quads of f16 per texel where every weight is exactly an f16, as in
-//! the bundled model, so the kernels that stream weights fetch each texel once for two quads), the projection computes 8-row x 12-frame register blocks (20 loads per
-//! 384 multiply-adds) with its input frames in workgroup memory read at constant addresses (the
-//! kernel is generated with its loop written out), the recurrence is generated with its dot
-//! products written out so each invocation's weights stay in named values for all 34 steps, and barriers are used only
+//! the bundled model, so the kernels that stream weights fetch each texel once for two quads),
+//! the projection computes 8-row x 8-frame register blocks with its input frames in workgroup
+//! memory read at constant addresses (the kernel is generated with its loop written out), the
+//! input and output MLPs work on 4 frames per workgroup, the recurrence is generated with its
+//! dot products written out so each invocation's weights stay in named values for all 34
+//! steps, and barriers are used only
 //! where the data dependence demands (the recurrence: 1 per step; the LayerNorm reduction).
 //! Where the device has subgroup operations with one fixed width (lavapipe), the recurrence
 //! shares its state among lanes with subgroup broadcasts instead of a workgroup-memory read per
@@ -170,6 +172,8 @@ pub struct GpuGenerator {
     inputs_layout: InputLayout,
     dims_buffer: wgpu::Buffer,
     weight_view: wgpu::TextureView,
+    /// What the weight-streaming kernels read: the packed f16 texture, or `weight_view`.
+    stream_view: wgpu::TextureView,
     layer_buffers: [wgpu::Buffer; 2],
     inputs: wgpu::Buffer,
     /// GRU input projections of the current batch (both layers in turn).
@@ -177,7 +181,7 @@ pub struct GpuGenerator {
     poses: wgpu::Buffer,
     staging: wgpu::Buffer,
     stages: Vec<Stage>,
-    /// How the weights are stored in the texture.
+    /// How the weight-streaming kernels' texture stores the weights.
     weight_format: WeightFormat,
     /// The subgroup width the generated kernels were specialised for (those whose shape allows
     /// it), if any.
@@ -248,27 +252,14 @@ fn storage(
     })
 }
 
-/// Uploads the packed weights as the texture the kernels read (see `layout`): packed f16
-/// where every weight is exactly an f16 (two quads per texel, half the fetches), else
-/// rgba32float.
+/// Uploads `words` (four 32-bit words per texel) as a weight texture of `format` (see
+/// `layout`).
 fn weight_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
-    packed: &[f32],
-) -> Result<(wgpu::TextureView, WeightFormat), GpuError> {
-    // Four u32 words per texel either way: four floats, or eight halves.
-    let (format, texture_format, words): (_, _, Vec<u32>) = match layout::pack_f16_texels(packed) {
-        Some(words) => (
-            WeightFormat::PackedF16,
-            wgpu::TextureFormat::Rgba32Uint,
-            words,
-        ),
-        None => (
-            WeightFormat::F32,
-            wgpu::TextureFormat::Rgba32Float,
-            packed.iter().map(|x| x.to_bits()).collect(),
-        ),
-    };
+    mut words: Vec<u32>,
+    format: wgpu::TextureFormat,
+) -> Result<wgpu::TextureView, GpuError> {
     let width = layout::WEIGHT_TEXTURE_WIDTH;
     let height = layout::weight_texture_height(words.len());
     let max = device.limits().max_texture_dimension_2d;
@@ -277,8 +268,7 @@ fn weight_texture(
             "the weights need a texture {height} texels high, the device allows {max}"
         )));
     }
-    let mut data = words;
-    data.resize((width * height * 4) as usize, 0);
+    words.resize((width * height * 4) as usize, 0);
     let size = wgpu::Extent3d {
         width,
         height,
@@ -290,13 +280,13 @@ fn weight_texture(
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: texture_format,
+        format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     queue.write_texture(
         texture.as_image_copy(),
-        bytemuck::cast_slice(&data),
+        bytemuck::cast_slice(&words),
         wgpu::TexelCopyBufferLayout {
             offset: 0,
             bytes_per_row: Some(width * 16),
@@ -304,7 +294,7 @@ fn weight_texture(
         },
         size,
     );
-    Ok((texture.create_view(&Default::default()), format))
+    Ok(texture.create_view(&Default::default()))
 }
 
 impl GpuGenerator {
@@ -320,7 +310,21 @@ impl GpuGenerator {
         let packed = pack(weights, max_batch)?;
         let a = &weights.arch;
         let (t, h) = (a.chunk_frames, a.gru_hidden);
-        let (weight_view, weight_format) = weight_texture(device, queue, &packed.data)?;
+        // Every kernel can read the f32 texture. The kernels that stream weights (input and
+        // output MLPs, projections) read the packed f16 one instead where every weight is
+        // exactly an f16: half the fetches. The recurrence, which loads its weights once into
+        // registers, stays on f32: with packed weights LLVM (lavapipe) redid the unpacking in
+        // every step and the kernel ran 2-3x slower.
+        let f32_words = packed.data.iter().map(|x| x.to_bits()).collect();
+        let weight_view =
+            weight_texture(device, queue, f32_words, wgpu::TextureFormat::Rgba32Float)?;
+        let (stream_view, weight_format) = match layout::pack_f16_texels(&packed.data) {
+            Some(words) => (
+                weight_texture(device, queue, words, wgpu::TextureFormat::Rgba32Uint)?,
+                WeightFormat::PackedF16,
+            ),
+            None => (weight_view.clone(), WeightFormat::F32),
+        };
         let uniform = |label: &str, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -359,15 +363,21 @@ impl GpuGenerator {
             mapped_at_creation: false,
         });
 
-        let module = |label: &str, source: &str| {
-            let source = layout::with_weight_format(source, weight_format);
+        // `streams`: a kernel that reads the streaming texture (`stream_view`).
+        let module = |label: &str, source: &str, streams: bool| {
+            let format = if streams {
+                weight_format
+            } else {
+                WeightFormat::F32
+            };
+            let source = layout::with_weight_format(source, format);
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             })
         };
-        let pipeline = |label: &str, source: &str| {
-            let module = module(label, source);
+        let pipeline_for = |label: &str, source: &str, streams: bool| {
+            let module = module(label, source, streams);
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(label),
                 layout: None,
@@ -377,20 +387,23 @@ impl GpuGenerator {
                 cache: None,
             })
         };
+        let pipeline = |label: &str, source: &str| pipeline_for(label, source, false);
+        let streaming = |label: &str, source: &str| pipeline_for(label, source, true);
         let project_pipelines =
-            [a.gru_input(), h].map(|width| pipeline("gru_project", &shaders::project(width)));
+            [a.gru_input(), h].map(|width| streaming("gru_project", &shaders::project(width)));
         // Each subgroup kernel falls back to its portable form where its shape does not fit.
         let device_subgroups = fixed_subgroup_size(device);
         let recurrent_pipeline =
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
-        let output_pipeline = pipeline("generator_output", &shaders::output(h, device_subgroups));
+        let output_pipeline = streaming("generator_output", &shaders::output(h, device_subgroups));
         let widths = input::Widths {
             audio_hidden: a.audio_hidden,
             audio_out: a.audio_out,
             noise_hidden: a.noise_hidden,
             noise_out: a.noise_out,
         };
-        let input_pipeline = pipeline("generator_input", &shaders::input(widths, device_subgroups));
+        let input_pipeline =
+            streaming("generator_input", &shaders::input(widths, device_subgroups));
         let subgroup_size = device_subgroups.filter(|&n| {
             recurrent::supports_subgroup_size(h, n)
                 || output::supports_subgroup_size(h, n)
@@ -408,10 +421,13 @@ impl GpuGenerator {
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             bind_group(device, pipeline, &dims_buffer, &weight_view, buffers)
         };
-        // The projection: one invocation per 8 rows x 12 frames.
+        let bind_streaming = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
+            bind_group(device, pipeline, &dims_buffer, &stream_view, buffers)
+        };
+        // The projection: one invocation per 8 rows x 8 frames.
         let rows_groups = (6 * h / project::ROW_BLOCK).div_ceil(project::WORKGROUP) as u32;
         let mut stages = vec![Stage {
-            bind_group: bind(&input_pipeline, &[&inputs, &x0]),
+            bind_group: bind_streaming(&input_pipeline, &[&inputs, &x0]),
             pipeline: input_pipeline,
             x: t.div_ceil(input::FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
@@ -421,7 +437,7 @@ impl GpuGenerator {
             layer_buffers.iter().zip([&x0, &xn]).zip(project_pipelines)
         {
             stages.push(Stage {
-                bind_group: bind(&project_pipeline, &[layer, layer_input, &g]),
+                bind_group: bind_streaming(&project_pipeline, &[layer, layer_input, &g]),
                 pipeline: project_pipeline,
                 x: rows_groups,
                 y_per_chunk: t as u32,
@@ -443,7 +459,7 @@ impl GpuGenerator {
             });
         }
         stages.push(Stage {
-            bind_group: bind(&output_pipeline, &[&xn, &poses]),
+            bind_group: bind_streaming(&output_pipeline, &[&xn, &poses]),
             pipeline: output_pipeline,
             x: t.div_ceil(output::FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
@@ -459,6 +475,7 @@ impl GpuGenerator {
             inputs_layout,
             dims_buffer,
             weight_view,
+            stream_view,
             layer_buffers,
             inputs,
             g,
@@ -478,8 +495,8 @@ impl GpuGenerator {
         self.subgroup_size
     }
 
-    /// How the weights are stored on the device (packed f16 where every weight is exactly an
-    /// f16, like the bundled model's).
+    /// How the weight-streaming kernels (MLPs, projections) read the weights: packed f16 where
+    /// every weight is exactly an f16, like the bundled model's.
     pub fn weight_format(&self) -> WeightFormat {
         self.weight_format
     }

@@ -87,26 +87,25 @@ impl GpuGenerator {
                 usage: wgpu::BufferUsages::MAP_READ | copy_dst,
                 mapped_at_creation: false,
             });
-            let view = &self.weight_view;
             let input_bind = bind_group(
                 device,
                 &self.stages[0].pipeline,
                 &dims,
-                view,
+                &self.stream_view,
                 &[&inputs, &x0],
             );
             let project_bind = bind_group(
                 device,
                 &self.stages[1].pipeline,
                 &dims,
-                view,
+                &self.stream_view,
                 &[&self.layer_buffers[0], &x0, &g1],
             );
             let seed_bind = bind_group(
                 device,
                 &self.seed_pipeline,
                 &self.dims_buffer,
-                view,
+                &self.weight_view,
                 &[&self.layer_buffers[0], &self.poses, &self.g],
             );
             self.sequence = Some(SequenceResources {
