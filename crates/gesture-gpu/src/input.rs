@@ -5,6 +5,8 @@
 
 use std::fmt::Write;
 
+use crate::codegen::{lane_parameter, weight_quad};
+
 /// Frames per workgroup (each second-layer weight texel fetched feeds this many frames).
 pub const FRAMES_PER_GROUP: usize = 4;
 
@@ -32,27 +34,6 @@ const HEADER: &str = "\
 // lanes: S times fewer workgroup-memory loads.
 ";
 
-/// Whether the subgroup variant works for these layer widths and a device whose subgroups are
-/// always `subgroup_size` wide: the workgroup (256) must be whole subgroups, every subgroup of
-/// the second layer must lie in one MLP (`audio_out`, `noise_out` multiples of S, together at
-/// most 256) and the hidden quads must be whole runs of lanes.
-pub fn supports_subgroup_size(
-    audio_hidden: usize,
-    audio_out: usize,
-    noise_hidden: usize,
-    noise_out: usize,
-    subgroup_size: usize,
-) -> bool {
-    let n = subgroup_size;
-    n > 0
-        && 256usize.is_multiple_of(n)
-        && audio_out.is_multiple_of(n)
-        && noise_out.is_multiple_of(n)
-        && audio_out + noise_out <= 256
-        && (audio_hidden / 4).is_multiple_of(n)
-        && (noise_hidden / 4).is_multiple_of(n)
-}
-
 /// The layer widths the kernel is generated for.
 #[derive(Clone, Copy, Debug)]
 pub struct Widths {
@@ -63,14 +44,19 @@ pub struct Widths {
 }
 
 impl Widths {
-    fn supports(&self, subgroup_size: usize) -> bool {
-        supports_subgroup_size(
-            self.audio_hidden,
-            self.audio_out,
-            self.noise_hidden,
-            self.noise_out,
-            subgroup_size,
-        )
+    /// Whether the subgroup variant works for these widths and a device whose subgroups are
+    /// always `subgroup_size` wide: the workgroup (256) must be whole subgroups, every subgroup
+    /// of the second layer must lie in one MLP (`audio_out`, `noise_out` multiples of S,
+    /// together at most 256) and the hidden quads must be whole runs of lanes.
+    pub fn supports_subgroup_size(&self, subgroup_size: usize) -> bool {
+        let n = subgroup_size;
+        n > 0
+            && 256usize.is_multiple_of(n)
+            && self.audio_out.is_multiple_of(n)
+            && self.noise_out.is_multiple_of(n)
+            && self.audio_out + self.noise_out <= 256
+            && (self.audio_hidden / 4).is_multiple_of(n)
+            && (self.noise_hidden / 4).is_multiple_of(n)
     }
 }
 
@@ -106,16 +92,7 @@ fn dot_loop(s: &mut String, acc: &str, base: &str, quads: usize, subgroup_size: 
                     run * n
                 );
                 for l in 0..n {
-                    let k = run * n + l;
-                    let fetch = if pairs {
-                        if k % 2 == 0 {
-                            let _ =
-                                writeln!(s, "            let wp{k} = wq2((w_row + {k}u) / 2u);");
-                        }
-                        format!("wp{}[{}]", k - k % 2, k % 2)
-                    } else {
-                        format!("wq(w_row + {k}u)")
-                    };
+                    let fetch = weight_quad(s, "            ", "w_row", run * n + l, pairs);
                     let _ = writeln!(
                         s,
                         "            {acc} = {acc} + {fetch} * subgroupBroadcast(v, {l}u);"
@@ -128,14 +105,10 @@ fn dot_loop(s: &mut String, acc: &str, base: &str, quads: usize, subgroup_size: 
 }
 
 /// The kernel's WGSL (without the prelude); the subgroup variant with `subgroup_size` where
-/// [`supports_subgroup_size`] allows it.
+/// [`Widths::supports_subgroup_size`] allows it.
 pub fn source(widths: Widths, subgroup_size: Option<usize>) -> String {
-    let subgroup_size = subgroup_size.filter(|&n| widths.supports(n));
-    let lane = if subgroup_size.is_some() {
-        ", @builtin(subgroup_invocation_id) lane: u32"
-    } else {
-        ""
-    };
+    let subgroup_size = subgroup_size.filter(|&n| widths.supports_subgroup_size(n));
+    let lane = lane_parameter(subgroup_size);
     let aq = widths.audio_hidden / 4;
     let nq = widths.noise_hidden / 4;
     let mut s = String::from(HEADER);

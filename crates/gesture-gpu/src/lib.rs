@@ -26,11 +26,11 @@
 //! memory read at constant addresses (the kernel is generated with its loop written out), the
 //! input and output MLPs work on 4 frames per workgroup, the recurrence is generated with its
 //! dot products written out so each invocation's weights stay in named values for all 34
-//! steps, and barriers are used only
-//! where the data dependence demands (the recurrence: 1 per step; the LayerNorm reduction).
-//! Where the device has subgroup operations with one fixed width (lavapipe), the recurrence
-//! shares its state among lanes with subgroup broadcasts instead of a workgroup-memory read per
-//! quad and lane (see [`recurrent`]); [`headless_device`] asks for the feature.
+//! steps, and barriers are used only where the data dependence demands (the recurrence: 1 per
+//! step; the LayerNorm reduction). Where the device has subgroup operations with one fixed
+//! width (lavapipe), the recurrence and the input and output MLPs share vectors among lanes
+//! with subgroup broadcasts instead of a memory read per quad and lane (see [`recurrent`]);
+//! [`headless_device`] asks for the feature.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
 //!
@@ -39,6 +39,7 @@
 //! GRU-1 projections of all chunks batched up front and only a small seed-pose term
 //! (`gru_seed.wgsl`) plus dispatches 3 to 8 per chunk (see the `sequence` module).
 
+mod codegen;
 mod device;
 mod error;
 pub mod input;
@@ -107,8 +108,6 @@ pub mod shaders {
     /// always that wide, and the `subgroups` feature enabled) the variant that shares the
     /// hidden state through subgroup broadcasts, where the width allows it.
     pub fn recurrent(hidden: usize, subgroup_size: Option<usize>) -> String {
-        let subgroup_size =
-            subgroup_size.filter(|&n| crate::recurrent::supports_subgroup_size(hidden, n));
         // No `enable subgroups;`: naga 30 rejects the directive and takes the builtins with
         // the device feature alone (browsers, which want it, get the variant without them).
         format!(
@@ -407,13 +406,7 @@ impl GpuGenerator {
         let subgroup_size = device_subgroups.filter(|&n| {
             recurrent::supports_subgroup_size(h, n)
                 || output::supports_subgroup_size(h, n)
-                || input::supports_subgroup_size(
-                    a.audio_hidden,
-                    a.audio_out,
-                    a.noise_hidden,
-                    a.noise_out,
-                    n,
-                )
+                || widths.supports_subgroup_size(n)
         });
         let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);

@@ -5,6 +5,8 @@
 
 use std::fmt::Write;
 
+use crate::codegen::{lane_parameter, weight_quad};
+
 /// Frames per workgroup (each weight texel fetched feeds this many frames).
 pub const FRAMES_PER_GROUP: usize = 4;
 
@@ -40,11 +42,7 @@ pub fn supports_subgroup_size(hidden: usize, subgroup_size: usize) -> bool {
 /// [`supports_subgroup_size`] allows it for `hidden`.
 pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     let subgroup_size = subgroup_size.filter(|&n| supports_subgroup_size(hidden, n));
-    let lane = if subgroup_size.is_some() {
-        ", @builtin(subgroup_invocation_id) lane: u32"
-    } else {
-        ""
-    };
+    let lane = lane_parameter(subgroup_size);
     let mut s = String::from(HEADER);
     // Writing into a String cannot fail.
     let _ = write!(
@@ -116,19 +114,8 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let v3 = x[x3 + k0 + lane];"
             );
             for l in 0..n {
-                // n is even here (it divides 256 and is above 1, or the run is one lane).
-                let fetch = if n % 2 == 0 {
-                    if l % 2 == 0 {
-                        let _ = writeln!(
-                            s,
-                            "        let wp{l} = wq2((w_base + k0) / 2u + {}u);",
-                            l / 2
-                        );
-                    }
-                    format!("wp{}[{}]", l - l % 2, l % 2)
-                } else {
-                    format!("wq(w_base + k0 + {l}u)")
-                };
+                // Pairs start at even quads: k0 is a multiple of n, so n must be even.
+                let fetch = weight_quad(&mut s, "        ", "w_base + k0", l, n.is_multiple_of(2));
                 let _ = writeln!(
                     s,
                     "        {{

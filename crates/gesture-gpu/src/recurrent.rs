@@ -18,7 +18,8 @@ const HEADER: &str = "\
 // products (W_hr, W_hz, W_hn rows j) and the PyTorch gate update
 //   r = sig(gi_r + W_hr h + b_hr), z = sig(gi_z + W_hz h + b_hz),
 //   n = tanh(gi_n + r * (W_hn h + b_hn)), h' = (1 - z) n + z h,
-// with gi from the projection kernel (src/project.rs). Output: h[((chunk * 2 + direction) * frames + t) * H + j].
+// with gi from the projection kernel (src/project.rs).
+// Output: h[((chunk * 2 + direction) * frames + t) * H + j].
 //
 // Why it is written out (no loop over k): the invocation's 3 * Q weight quads are loaded once
 // into named values and reused by every step (on lavapipe they live in registers and the
@@ -34,8 +35,8 @@ const HEADER: &str = "\
 // about half as much. It relies on the workgroup being whole subgroups (H invocations, a
 // multiple of S). The state is double-buffered in workgroup memory (step s reads copy s % 2,
 // writes the other), so one barrier per step keeps the whole recurrence in one dispatch; a
-// dispatch per step would cost 34 dispatches of ~100 us on software rasterisers. Real GPUs keep the
-// named weights in registers, the same as a compiler-unrolled loop.
+// dispatch per step would cost 34 dispatches of ~100 us on software rasterisers. Real GPUs
+// keep the named weights in registers, the same as a compiler-unrolled loop.
 ";
 
 /// Whether the subgroup variant of [`source`] works for hidden width `hidden` and a device
@@ -71,11 +72,7 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     line(format!("@compute @workgroup_size({hidden})"));
     line(format!(
         "fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>{}) {{",
-        if subgroup_size.is_some() {
-            ", @builtin(subgroup_invocation_id) lane: u32"
-        } else {
-            ""
-        }
+        crate::codegen::lane_parameter(subgroup_size)
     ));
     line("    let dir = wid.x;\n    let b = wid.y;\n    let j = lid.x;\n    let hidden = dims.hidden;\n    let frames = dims.frames;".into());
     line(format!(
