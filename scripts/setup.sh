@@ -10,6 +10,22 @@ cd "$ROOT"
 
 say() { printf '\033[1m[setup]\033[0m %s\n' "$*"; }
 
+# Free space (MiB) on the file system holding the project: a full disk otherwise surfaces as an
+# obscure failure deep inside venv, pip or cargo.
+free_mib() { df -Pm "$ROOT" | awk 'NR == 2 { print $4 }'; }
+need_space() { # need_space MIB WHAT
+  local have
+  have="$(free_mib)"
+  if [ -n "$have" ] && [ "$have" -lt "$1" ]; then
+    echo "setup: $2 needs about $(($1 / 1024)) GiB of free disk, but only ${have} MiB are free" \
+      "on the file system holding $ROOT; free some space and run again" >&2
+    exit 1
+  fi
+}
+if [ "$(free_mib)" -lt 2048 ] 2>/dev/null; then
+  say "warning: only $(free_mib) MiB of disk free; builds may fail for want of space"
+fi
+
 # --- System packages --------------------------------------------------------------------------
 APT_PACKAGES=(
   build-essential pkg-config ca-certificates curl git
@@ -65,6 +81,10 @@ fi
 VENV="$ROOT/trainer/.venv"
 STAMP="$VENV/.gesticulate-installed"
 WANT="$(sha256sum trainer/pyproject.toml | cut -d' ' -f1)"
+if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
+  # torch from PyPI brings its CUDA libraries: about 6 GiB installed.
+  need_space 7168 "the trainer's Python environment (torch)"
+fi
 if [ ! -x "$VENV/bin/python" ]; then
   say "creating the trainer's virtual environment"
   python3 -m venv "$VENV"
