@@ -240,11 +240,15 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
         a.pose_dim,
         a.audio_hidden + a.noise_hidden,
     ];
-    if !(a.audio_out + a.noise_out).is_multiple_of(4) || !a.pose_dim.is_multiple_of(4) {
+    // The input kernel writes the audio features as quads and folds the noise and seed
+    // columns of W_ih quad by quad (src/input.rs).
+    if !a.audio_out.is_multiple_of(4)
+        || !a.noise_out.is_multiple_of(4)
+        || !a.pose_dim.is_multiple_of(4)
+    {
         return Err(GpuError::Unsupported(format!(
-            "audio_out + noise_out ({}) and pose_dim ({}) must be multiples of 4",
-            a.audio_out + a.noise_out,
-            a.pose_dim
+            "audio_out ({}), noise_out ({}) and pose_dim ({}) must be multiples of 4",
+            a.audio_out, a.noise_out, a.pose_dim
         )));
     }
     if widest.iter().any(|&w| w > MAX_HIDDEN) {

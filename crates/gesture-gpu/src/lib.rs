@@ -6,10 +6,11 @@
 //! a batch of up to `max_batch` chunks (several seeds, or any chunks whose seed poses are known)
 //! in one submission of [`DISPATCHES_PER_BATCH`] dispatches:
 //!
-//! 1. the input MLPs ([`input`], generated): audio and noise MLPs and the seed poses into GRU-1
-//!    input frames;
-//! 2. the GRU-1 input projections of all frames and both directions ([`project`], generated
-//!    for the layer's input width);
+//! 1. the input MLPs ([`input`], generated): the audio features of every frame, and the
+//!    noise MLP and seed poses already multiplied by their columns of GRU-1's `W_ih`, once per
+//!    chunk (they are the same for every frame, or zero after the seed frames);
+//! 2. the GRU-1 input projections of the audio features of all frames and both directions
+//!    ([`project`], generated for the layer's shape), plus the folded terms;
 //! 3. the GRU-1 recurrence ([`recurrent`], generated for the hidden width), one workgroup per
 //!    (direction, chunk);
 //! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
@@ -22,7 +23,7 @@
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
 //! gathers there; packed two quads of f16 per texel where every weight is exactly an f16, as in
 //! the bundled model, so the kernels that stream weights fetch each texel once for two quads),
-//! the projection computes 8-row x 8-frame register blocks with its input frames in workgroup
+//! the projection computes 8-row x 9-frame register blocks with its input frames in workgroup
 //! memory read at constant addresses (the kernel is generated with its loop written out), the
 //! input and output MLPs work on 4 frames per workgroup, the recurrence is generated with its
 //! dot products written out so each invocation's weights stay in named values for all 34
@@ -85,10 +86,10 @@ pub mod shaders {
     /// The prelude alone.
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
 
-    /// The GRU input-projection kernel for input width `in_width`, prelude included:
-    /// generated, not a file (see [`crate::project`]).
-    pub fn project(in_width: usize) -> String {
-        format!("{COMMON}{}", crate::project::source(in_width))
+    /// The GRU input-projection kernel for `shape`, prelude included: generated, not a file
+    /// (see [`crate::project`]).
+    pub fn project(shape: crate::project::Shape) -> String {
+        format!("{COMMON}{}", crate::project::source(shape))
     }
 
     /// The input-MLP kernel for these layer widths, prelude included: generated, not a file
@@ -237,6 +238,12 @@ fn bind_group(
     })
 }
 
+/// Floats per chunk of the input kernel's folded GRU-1 terms (`gc`): 6H rows for each seed
+/// frame and one more slot for every later frame (see `input.rs`).
+fn folded_floats(a: &Architecture) -> usize {
+    (a.seed_frames + 1) * 6 * a.gru_hidden
+}
+
 fn storage(
     device: &wgpu::Device,
     label: &str,
@@ -339,7 +346,18 @@ impl GpuGenerator {
         let copy_dst = wgpu::BufferUsages::COPY_DST;
         let none = wgpu::BufferUsages::empty();
         let inputs = storage(device, "generator inputs", inputs_layout.len, copy_dst);
-        let x0 = storage(device, "gru1 input", max_batch * t * a.gru_input(), none);
+        let x0 = storage(
+            device,
+            "gru1 audio features",
+            max_batch * t * a.audio_out,
+            none,
+        );
+        let gc = storage(
+            device,
+            "gru1 folded terms",
+            max_batch * folded_floats(a),
+            none,
+        );
         let g = storage(
             device,
             "gru input projections",
@@ -388,19 +406,17 @@ impl GpuGenerator {
         };
         let pipeline = |label: &str, source: &str| pipeline_for(label, source, false);
         let streaming = |label: &str, source: &str| pipeline_for(label, source, true);
-        let project_pipelines =
-            [a.gru_input(), h].map(|width| streaming("gru_project", &shaders::project(width)));
+        let project_pipelines = [
+            project::Shape::first_layer(a),
+            project::Shape::second_layer(a),
+        ]
+        .map(|shape| streaming("gru_project", &shaders::project(shape)));
         // Each subgroup kernel falls back to its portable form where its shape does not fit.
         let device_subgroups = fixed_subgroup_size(device);
         let recurrent_pipeline =
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
         let output_pipeline = streaming("generator_output", &shaders::output(h, device_subgroups));
-        let widths = input::Widths {
-            audio_hidden: a.audio_hidden,
-            audio_out: a.audio_out,
-            noise_hidden: a.noise_hidden,
-            noise_out: a.noise_out,
-        };
+        let widths = input::Widths::of(a);
         let input_pipeline =
             streaming("generator_input", &shaders::input(widths, device_subgroups));
         let subgroup_size = device_subgroups.filter(|&n| {
@@ -417,24 +433,30 @@ impl GpuGenerator {
         let bind_streaming = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             bind_group(device, pipeline, &dims_buffer, &stream_view, buffers)
         };
-        // The projection: one invocation per 8 rows x 8 frames.
+        // The projection: one invocation per 8 rows x 9 frames of a chunk.
         let rows_groups = (6 * h / project::ROW_BLOCK).div_ceil(project::WORKGROUP) as u32;
         let mut stages = vec![Stage {
-            bind_group: bind_streaming(&input_pipeline, &[&inputs, &x0]),
+            bind_group: bind_streaming(&input_pipeline, &[&inputs, &x0, &layer_buffers[0], &gc]),
             pipeline: input_pipeline,
             x: t.div_ceil(input::FRAMES_PER_GROUP) as u32, // frame blocks
             y_per_chunk: 1,
             y_block: 1,
         }];
-        for ((layer, layer_input), project_pipeline) in
-            layer_buffers.iter().zip([&x0, &xn]).zip(project_pipelines)
+        let project_buffers: [&[&wgpu::Buffer]; 2] = [
+            &[&layer_buffers[0], &x0, &g, &gc],
+            &[&layer_buffers[1], &xn, &g],
+        ];
+        for ((layer, buffers), project_pipeline) in layer_buffers
+            .iter()
+            .zip(project_buffers)
+            .zip(project_pipelines)
         {
             stages.push(Stage {
-                bind_group: bind_streaming(&project_pipeline, &[layer, layer_input, &g]),
+                bind_group: bind_streaming(&project_pipeline, buffers),
                 pipeline: project_pipeline,
                 x: rows_groups,
-                y_per_chunk: t as u32,
-                y_block: project::FRAME_BLOCK as u32,
+                y_per_chunk: t.div_ceil(project::FRAME_BLOCK) as u32,
+                y_block: 1,
             });
             stages.push(Stage {
                 bind_group: bind(&recurrent_pipeline, &[layer, &g, &hid]),

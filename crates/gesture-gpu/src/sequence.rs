@@ -24,7 +24,7 @@
 use gesture_model::{ModelError, SequenceChunk};
 
 use crate::layout::{input_layout, Dims, InputLayout};
-use crate::{bind_group, encoder, record_pass, storage, GpuError, GpuGenerator};
+use crate::{bind_group, encoder, folded_floats, record_pass, storage, GpuError, GpuGenerator};
 
 /// Chunks per submission of [`GpuGenerator::run_sequence`] (96 s of audio at the default hop);
 /// longer sequences take several submissions, the seed carried over on the device.
@@ -73,7 +73,18 @@ impl GpuGenerator {
                 mapped_at_creation: false,
             });
             let inputs = storage(device, "sequence inputs", layout.len, copy_dst);
-            let x0 = storage(device, "sequence gru1 input", s * t * a.gru_input(), none);
+            let x0 = storage(
+                device,
+                "sequence gru1 audio features",
+                s * t * a.audio_out,
+                none,
+            );
+            let gc = storage(
+                device,
+                "sequence gru1 folded terms",
+                s * folded_floats(&a),
+                none,
+            );
             let g1 = storage(device, "sequence gru1 projections", s * t * 6 * h, {
                 wgpu::BufferUsages::COPY_SRC
             });
@@ -92,14 +103,14 @@ impl GpuGenerator {
                 &self.stages[0].pipeline,
                 &dims,
                 &self.stream_view,
-                &[&inputs, &x0],
+                &[&inputs, &x0, &self.layer_buffers[0], &gc],
             );
             let project_bind = bind_group(
                 device,
                 &self.stages[1].pipeline,
                 &dims,
                 &self.stream_view,
-                &[&self.layer_buffers[0], &x0, &g1],
+                &[&self.layer_buffers[0], &x0, &g1, &gc],
             );
             let seed_bind = bind_group(
                 device,

@@ -1,8 +1,11 @@
-//! The generated recurrence, projection and output kernels parse and validate with naga (no
+//! The generated recurrence, projection, input and output kernels parse and validate with naga (no
 //! GPU needed) for the widths the models use, portable and subgroup variants, like the WGSL
 //! files under `shaders/` do in the workspace test.
 
+use gesture_gpu::input::Widths;
+use gesture_gpu::project::Shape;
 use gesture_gpu::shaders;
+use gesture_model::manifest::Architecture;
 
 fn validate(source: &str) -> Result<(), String> {
     validate_with(source, naga::valid::Capabilities::default())
@@ -53,12 +56,47 @@ fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
     assert!(!shaders::recurrent(16, Some(8)).contains("subgroup_invocation_id"));
 }
 
+/// The tiny and bundled models' widths.
+fn architectures() -> [Architecture; 2] {
+    let tiny = Architecture {
+        audio_dim: 3,
+        pose_dim: 36,
+        noise_dim: 20,
+        chunk_frames: 34,
+        seed_frames: 4,
+        audio_hidden: 8,
+        audio_out: 8,
+        noise_hidden: 8,
+        noise_out: 8,
+        gru_hidden: 16,
+        out_hidden: 8,
+        dropout: 0.2,
+    };
+    let default = Architecture {
+        audio_hidden: 64,
+        audio_out: 128,
+        noise_hidden: 64,
+        noise_out: 128,
+        gru_hidden: 256,
+        out_hidden: 128,
+        ..tiny
+    };
+    [tiny, default]
+}
+
 #[test]
 fn projection_kernel_validates_for_tiny_and_default_widths() {
-    // GRU-1 inputs (tiny 8 + 8 + 36, default 128 + 128 + 36) and GRU-2 inputs (hidden).
-    for in_width in [4, 16, 52, 256, 292] {
-        if let Err(error) = validate(&shaders::project(in_width)) {
-            panic!("projection kernel for input width {in_width}: {error}");
+    // GRU-1 (audio features, the rest folded) and GRU-2 (hidden), and an odd input width.
+    let odd = Shape {
+        input_quads: 3,
+        row_quads: 4,
+        folded: false,
+    };
+    for a in architectures() {
+        for shape in [Shape::first_layer(&a), Shape::second_layer(&a), odd] {
+            if let Err(error) = validate(&shaders::project(shape)) {
+                panic!("projection kernel for {shape:?}: {error}");
+            }
         }
     }
 }
@@ -80,19 +118,7 @@ fn output_kernel_validates_portable_and_with_subgroups() {
 
 #[test]
 fn input_kernel_validates_portable_and_with_subgroups() {
-    use gesture_gpu::input::Widths;
-    let tiny = Widths {
-        audio_hidden: 8,
-        audio_out: 8,
-        noise_hidden: 8,
-        noise_out: 8,
-    };
-    let default = Widths {
-        audio_hidden: 64,
-        audio_out: 128,
-        noise_hidden: 64,
-        noise_out: 128,
-    };
+    let [tiny, default] = architectures().map(|a| Widths::of(&a));
     for widths in [tiny, default] {
         if let Err(error) = validate(&shaders::input(widths, None)) {
             panic!("input kernel for {widths:?}: {error}");
@@ -109,20 +135,21 @@ fn input_kernel_validates_portable_and_with_subgroups() {
 #[test]
 fn every_kernel_validates_with_packed_f16_weights() {
     use gesture_gpu::layout::{with_weight_format, WeightFormat};
-    let default = gesture_gpu::input::Widths {
-        audio_hidden: 64,
-        audio_out: 128,
-        noise_hidden: 64,
-        noise_out: 128,
-    };
+    let [_, default] = architectures();
     let mut sources: Vec<(String, String)> = shaders::ALL
         .iter()
         .map(|&(name, source)| (name.to_string(), source.to_string()))
         .collect();
-    sources.push(("projection 292".into(), shaders::project(292)));
-    sources.push(("projection 256".into(), shaders::project(256)));
+    sources.push((
+        "projection 1".into(),
+        shaders::project(Shape::first_layer(&default)),
+    ));
+    sources.push((
+        "projection 2".into(),
+        shaders::project(Shape::second_layer(&default)),
+    ));
     sources.push(("recurrent".into(), shaders::recurrent(256, None)));
-    sources.push(("input".into(), shaders::input(default, None)));
+    sources.push(("input".into(), shaders::input(Widths::of(&default), None)));
     sources.push(("output".into(), shaders::output(256, None)));
     for (name, source) in sources {
         let packed = with_weight_format(&source, WeightFormat::PackedF16);

@@ -1,6 +1,7 @@
 //! The generator's shaders share one declaration of the uniform structs, matching Rust's.
 
 use gesture_gpu::layout::{Dims, Layer};
+use gesture_gpu::project::Shape;
 use gesture_gpu::shaders;
 
 fn struct_text<'a>(source: &'a str, name: &str) -> Option<&'a str> {
@@ -17,10 +18,17 @@ fn field_count(text: &str) -> usize {
 
 #[test]
 fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
+    let arch = gesture_model::Model::bundled()
+        .expect("bundled model")
+        .manifest
+        .architecture;
     for (name, size) in [("Dims", size_of::<Dims>()), ("Layer", size_of::<Layer>())] {
         let generated = [
             ("recurrent (generated)", shaders::recurrent(256, None)),
-            ("projection (generated)", shaders::project(292)),
+            (
+                "projection (generated)",
+                shaders::project(Shape::first_layer(&arch)),
+            ),
         ];
         let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));
         for (file, src) in all.chain(generated) {

@@ -223,7 +223,9 @@ impl CpuGenerator {
     }
 }
 
-/// Checks the lengths and finiteness of one chunk's inputs against the architecture.
+/// Checks the lengths and finiteness of one chunk's inputs against the architecture, and that
+/// the seed poses are zero after the seed frames (DESIGN.md 5: the model only ever sees seed
+/// poses there, and the GPU generator folds the seed term into the first frames).
 pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelError> {
     let fields = [
         ("audio", &input.audio, a.chunk_frames * a.audio_dim),
@@ -243,6 +245,17 @@ pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelErro
                 format!("element {i} is not finite"),
             ));
         }
+    }
+    let seeded = a.seed_frames * a.pose_dim;
+    if let Some(i) = input.seed[seeded..].iter().position(|&v| v != 0.0) {
+        return Err(ModelError::input(
+            "seed",
+            format!(
+                "frame {} is not zero: seed poses belong in the first {} frames only",
+                (seeded + i) / a.pose_dim,
+                a.seed_frames
+            ),
+        ));
     }
     Ok(())
 }

@@ -83,3 +83,27 @@ fn golden_check_detects_a_perturbed_weight() {
         "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
     );
 }
+
+#[test]
+fn seed_poses_after_the_seed_frames_are_rejected() {
+    let model = Model::load(&data("tiny.json")).expect("tiny model loads");
+    let golden_bytes = std::fs::read(data("tiny.golden.safetensors")).expect("golden present");
+    let golden = Golden::from_bytes(&golden_bytes).expect("golden parses");
+    let a = model.manifest.architecture;
+    let generator = CpuGenerator::new(model.weights.clone());
+    let mut input = golden.inputs[0].clone();
+    // The last seed frame may hold anything; the frame after it must be zero.
+    input.seed[a.seed_frames * a.pose_dim - 1] = 0.5;
+    generator
+        .forward(&input)
+        .expect("a pose in the last seed frame is valid");
+    input.seed[a.seed_frames * a.pose_dim + 3] = 0.5;
+    let error = generator
+        .forward(&input)
+        .expect_err("a pose after the seed frames");
+    let text = error.to_string();
+    assert!(
+        text.contains("seed") && text.contains(&format!("frame {}", a.seed_frames)),
+        "{text}"
+    );
+}
