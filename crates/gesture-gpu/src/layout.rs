@@ -361,7 +361,7 @@ mod tests {
 
     #[test]
     fn the_packed_format_swaps_the_prelude_weight_section_only() {
-        let f32_source = crate::shaders::LAYER_NORM;
+        let f32_source = crate::shaders::SEED;
         assert!(f32_source.contains("texture_2d<f32>"));
         let packed = with_weight_format(f32_source, WeightFormat::PackedF16);
         assert!(packed.contains("texture_2d<u32>") && !packed.contains("texture_2d<f32>"));

@@ -13,7 +13,7 @@
 //!    ([`project`], generated for the layer's shape), plus the folded terms;
 //! 3. the GRU-1 recurrence ([`recurrent`], generated for the hidden width), one workgroup per
 //!    (direction, chunk);
-//! 4. `layer_norm.wgsl`: direction sum and LayerNorm over the (34, 256) block;
+//! 4. the direction sum and LayerNorm over the (34, 256) block ([`norm`], generated);
 //! 5. - 7. the same three for GRU-2;
 //! 8. the output MLP ([`output`], generated).
 //!
@@ -45,6 +45,7 @@ mod device;
 mod error;
 pub mod input;
 pub mod layout;
+pub mod norm;
 pub mod output;
 pub mod project;
 pub mod recurrent;
@@ -79,10 +80,9 @@ pub mod shaders {
             )
         };
     }
-    pub const LAYER_NORM: &str = with_common!("layer_norm.wgsl");
     pub const SEED: &str = with_common!("gru_seed.wgsl");
     /// All of them, with their file names.
-    pub const ALL: [(&str, &str); 2] = [("layer_norm.wgsl", LAYER_NORM), ("gru_seed.wgsl", SEED)];
+    pub const ALL: [(&str, &str); 1] = [("gru_seed.wgsl", SEED)];
     /// The prelude alone.
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
 
@@ -102,6 +102,12 @@ pub mod shaders {
     /// (see [`crate::output`]); `subgroup_size` as for [`recurrent`].
     pub fn output(hidden: usize, subgroup_size: Option<usize>) -> String {
         format!("{COMMON}{}", crate::output::source(hidden, subgroup_size))
+    }
+
+    /// The LayerNorm kernel for chunks of `frames` x `hidden`, prelude included: generated,
+    /// not a file (see [`crate::norm`]).
+    pub fn layer_norm(frames: usize, hidden: usize) -> String {
+        format!("{COMMON}{}", crate::norm::source(frames, hidden))
     }
 
     /// The GRU recurrence kernel for hidden width `hidden`, prelude included: generated, not
@@ -424,7 +430,7 @@ impl GpuGenerator {
                 || output::supports_subgroup_size(h, n)
                 || widths.supports_subgroup_size(n)
         });
-        let norm_pipeline = pipeline("layer_norm", shaders::LAYER_NORM);
+        let norm_pipeline = pipeline("layer_norm", &shaders::layer_norm(t, h));
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);
 
         let bind = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {

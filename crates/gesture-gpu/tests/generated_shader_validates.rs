@@ -1,4 +1,4 @@
-//! The generated recurrence, projection, input and output kernels parse and validate with naga (no
+//! The generated recurrence, projection, LayerNorm, input and output kernels parse and validate with naga (no
 //! GPU needed) for the widths the models use, portable and subgroup variants, like the WGSL
 //! files under `shaders/` do in the workspace test.
 
@@ -102,6 +102,20 @@ fn projection_kernel_validates_for_tiny_and_default_widths() {
 }
 
 #[test]
+fn layer_norm_kernel_validates_for_tiny_and_default_blocks() {
+    // 34 x 16: one quad per invocation, some left out; 34 x 256: 9, the last partly.
+    for a in architectures() {
+        let source = shaders::layer_norm(a.chunk_frames, a.gru_hidden);
+        if let Err(error) = validate(&source) {
+            panic!(
+                "LayerNorm kernel for {} x {}: {error}",
+                a.chunk_frames, a.gru_hidden
+            );
+        }
+    }
+}
+
+#[test]
 fn output_kernel_validates_portable_and_with_subgroups() {
     for hidden in [16, 256] {
         if let Err(error) = validate(&shaders::output(hidden, None)) {
@@ -149,6 +163,7 @@ fn every_kernel_validates_with_packed_f16_weights() {
         shaders::project(Shape::second_layer(&default)),
     ));
     sources.push(("recurrent".into(), shaders::recurrent(256, None)));
+    sources.push(("layer norm".into(), shaders::layer_norm(34, 256)));
     sources.push(("input".into(), shaders::input(Widths::of(&default), None)));
     sources.push(("output".into(), shaders::output(256, None)));
     for (name, source) in sources {
