@@ -256,12 +256,13 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
             "layers wider than {MAX_HIDDEN}"
         )));
     }
-    // The output MLP holds 4 frames' hidden layers in workgroup memory and gives each of the
-    // 4 frames' pose values an invocation (src/output.rs).
-    if a.out_hidden > 128 || 4 * a.pose_dim > 256 {
+    // The output MLP gives each hidden unit an invocation and holds a block of frames' hidden
+    // layers in workgroup memory (src/output.rs).
+    if a.out_hidden > crate::output::WORKGROUP {
         return Err(GpuError::Unsupported(format!(
-            "out_hidden {} (at most 128) or pose_dim {} (at most 64)",
-            a.out_hidden, a.pose_dim
+            "out_hidden {} (at most {})",
+            a.out_hidden,
+            crate::output::WORKGROUP
         )));
     }
     Ok(())
