@@ -42,9 +42,13 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
       // Correct; the page runs it unless the CPU is much faster here (and then says so).
       if (checked.generator === 'cpu') assert.match(checked.notice, /slower here/);
     } else {
-      console.log(`# WARNING: the WGSL generator disagrees with the CPU reference here: ${checked.notice}`);
+      // The page must not animate the wrong result...
       assert.equal(checked.generator, 'cpu');
       assert.match(checked.notice, /GPU generator/);
+      // ...but on this browser's WebGPU (SwiftShader here) the kernels are meant to agree: a
+      // disagreement is a kernel bug (one that went past WebGPU's 16 KiB of workgroup memory
+      // gave max diff 3.2), not something to shrug off.
+      assert.fail(`the WGSL generator disagrees with the CPU reference in the browser: ${checked.notice}`);
     }
 
     const png = await page.screenshot({ path: path.join(ARTIFACTS, 'page.png') });

@@ -23,7 +23,7 @@
 //! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
 //! gathers there; packed two quads of f16 per texel where every weight is exactly an f16, as in
 //! the bundled model, so the kernels that stream weights fetch each texel once for two quads),
-//! the projection computes 8-row x 9-frame register blocks with its input frames in workgroup
+//! the projection computes 4-row x 17-frame register blocks with its input frames in workgroup
 //! memory read at constant addresses (the kernel is generated with its loop written out), the
 //! input and output MLPs work on 4 frames per workgroup, the recurrence is generated with its
 //! dot products written out so each invocation's weights stay in named values for all 34
@@ -439,7 +439,7 @@ impl GpuGenerator {
         let bind_streaming = |pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]| {
             bind_group(device, pipeline, &dims_buffer, &stream_view, buffers)
         };
-        // The projection: one invocation per 8 rows x 9 frames of a chunk.
+        // The projection: one invocation per 4 rows x 17 frames of a chunk.
         let rows_groups = (6 * h / project::ROW_BLOCK).div_ceil(project::WORKGROUP) as u32;
         let mut stages = vec![Stage {
             bind_group: bind_streaming(&input_pipeline, &[&inputs, &x0, &layer_buffers[0], &gc]),

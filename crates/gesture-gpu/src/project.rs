@@ -10,11 +10,16 @@
 use std::fmt::Write;
 
 /// Frames per workgroup (and per invocation's register block).
-pub const FRAME_BLOCK: usize = 9;
+pub const FRAME_BLOCK: usize = 17;
 /// Rows per invocation's register block.
-pub const ROW_BLOCK: usize = 8;
+pub const ROW_BLOCK: usize = 4;
 /// Invocations per workgroup.
 pub const WORKGROUP: usize = 64;
+/// Input quads per frame staged in workgroup memory at once (an even number, so weight pairs
+/// never straddle two stagings): 17 frames x 60 quads x 16 bytes stay within the 16 KiB of
+/// workgroup memory every WebGPU device has; wider inputs (GRU-2's 64 quads) are staged in
+/// turns, a barrier between.
+pub const MAX_TILE_QUADS: usize = (16384 / 16 / FRAME_BLOCK) & !1;
 
 const HEADER: &str = "\
 // Generator, dispatches 2 and 5 of 8: GRU input projections of all frames at once,
@@ -25,24 +30,26 @@ const HEADER: &str = "\
 // and the bias come per chunk as gc from the input kernel (src/input.rs), which computes them
 // once per chunk instead of once per block of frames here.
 //
-// Each workgroup of 64 handles 9 consecutive frames of one chunk (34 = 4 blocks, 2 frames of
-// padding) and 512 rows; each invocation an 8-row x 9-frame register block, so every weight
-// quad it fetches feeds nine dot products and every input vec4 eight. The 9 frames are first
-// copied into workgroup memory (one barrier), then the loop over the input's Q quads is
-// written out, so every input read is at a compile-time-constant workgroup-memory address.
-// Weight rows are padded to an even number of quads (gesture_gpu::layout::w_ih_row_quads) and
-// read in pairs with wq2: one texel fetch for two quads where the weights are packed f16.
+// Each workgroup of 64 handles 17 consecutive frames of one chunk (34 = 2 blocks) and 256
+// rows; each invocation a 4-row x 17-frame register block, so every weight quad it fetches
+// feeds 17 dot products and every input vec4 four. The 17 frames are first copied into
+// workgroup memory (one barrier), then the loop over the input's Q quads is written out, so
+// every input read is at a compile-time-constant workgroup-memory address. Weight rows are
+// padded to an even number of quads (gesture_gpu::layout::w_ih_row_quads) and read in pairs
+// with wq2: one texel fetch for two quads where the weights are packed f16.
 //
-// Why: on lavapipe (llvmpipe) every load from storage or workgroup memory is a loop over the
-// SIMD lanes, and the weight texel fetches are ~70% of this kernel's time (measured with them
-// replaced by constants), so what counts is fetches per multiply-add: the register block
-// amortises each fetch over a block of frames (blocks aligned to chunks so a chunk's 34 frames
-// take 4 fetches of each weight, not 5 as with blocks of 8), the packed f16 pairs halve the
-// fetches. No invocation is masked off (no early return; rows past the end are clamped and not
-// stored). The accumulators are named values, not an array (an indexed private array is a
-// per-lane gather too). On real GPUs the shared-memory tile is the usual blocked matrix product
-// and the unrolled loop what a compiler would produce; a layer still gives hundreds of
-// invocations per chunk and thousands per batch.
+// Why: on lavapipe (llvmpipe) the weight texel fetches are ~70% of this kernel's time
+// (measured with them replaced by constants), so what counts is fetches per multiply-add: the
+// register block amortises each fetch over a block of frames (blocks aligned to chunks, so a
+// chunk's 34 frames take 2 fetches of each weight), the packed f16 pairs halve the fetches.
+// The input reads at constant workgroup addresses cost less: sharing them among a subgroup's
+// lanes by broadcast made the kernel slower, and 4-row x 17-frame blocks beat 8 x 9 (4
+// fetches of each weight per chunk) by ~20% at about the same code size (SwiftShader's
+// compile time grows with it). No invocation is masked off (no early return; rows past the
+// end are clamped and not stored). The accumulators are named values, not an array (an
+// indexed private array is a per-lane gather). On real GPUs the shared-memory tile is the
+// usual blocked matrix product and the unrolled loop what a compiler would produce; a layer
+// still gives hundreds of invocations per chunk and thousands per batch.
 ";
 
 /// What a projection kernel is generated for.
@@ -81,7 +88,9 @@ impl Shape {
 pub fn source(shape: Shape) -> String {
     let q = shape.input_quads;
     let qp = shape.row_quads;
-    let tile = FRAME_BLOCK * q;
+    // Input quads staged in workgroup memory at a time: WebGPU guarantees only 16 KiB of it.
+    let tile_quads = q.min(MAX_TILE_QUADS);
+    let tile = FRAME_BLOCK * tile_quads;
     let mut s = String::from(HEADER);
     // Writing into a String cannot fail.
     let _ = writeln!(
@@ -102,21 +111,18 @@ pub fn source(shape: Shape) -> String {
     let _ = writeln!(
         s,
         "
-// Frames t0 .. t0 + {FRAME_BLOCK} of the chunk, quad k of frame f at f * {q} + k.
+// Frames t0 .. t0 + {FRAME_BLOCK} of the chunk, {tile_quads} input quads at a time: quad k of
+// the staged ones of frame f at f * {tile_quads} + k.
 var<workgroup> xs: array<vec4<f32>, {tile}>;
 
-// Rows row0 .. row0 + 7 of `frame`, unless the frame or the rows are past the end.
-fn store(frame: u32, end: u32, rows: u32, row0: u32, lo: vec4<f32>, hi: vec4<f32>) {{
+// Rows row0 .. row0 + 3 of `frame`, unless the frame or the rows are past the end.
+fn store(frame: u32, end: u32, rows: u32, row0: u32, v: vec4<f32>) {{
     if (frame < end && row0 < rows) {{
         let o = frame * rows + row0;
-        g[o] = lo.x;
-        g[o + 1u] = lo.y;
-        g[o + 2u] = lo.z;
-        g[o + 3u] = lo.w;
-        g[o + 4u] = hi.x;
-        g[o + 5u] = hi.y;
-        g[o + 6u] = hi.z;
-        g[o + 7u] = hi.w;
+        g[o] = v.x;
+        g[o + 1u] = v.y;
+        g[o + 2u] = v.z;
+        g[o + 3u] = v.w;
     }}
 }}
 
@@ -129,24 +135,58 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     let t0 = (wid.y % blocks) * {FRAME_BLOCK}u;
     let frame0 = chunk * dims.frames + t0;
     let end = chunk * dims.frames + dims.frames;
-    for (var i = lid.x; i < {tile}u; i = i + {WORKGROUP}u) {{
-        let frame = min(frame0 + i / {q}u, end - 1u);
-        xs[i] = x[frame * {q}u + i % {q}u];
-    }}
-    workgroupBarrier();
     let row0 = (wid.x * {WORKGROUP}u + lid.x) * {ROW_BLOCK}u;
     // Rows past the end compute on the last block and are not stored.
     let row_c = min(row0, rows - {ROW_BLOCK}u);
-    // Weight quad pairs (rows of {qp} quads, even): rows row_c .. row_c + 7 from pair p0.
+    // Weight quad pairs (rows of {qp} quads, even): rows row_c .. row_c + 3 from pair p0.
     let p0 = (layer.w_ih / 4u + row_c * {qp}u) / 2u;"
     );
     for f in 0..FRAME_BLOCK {
+        let _ = writeln!(s, "    var acc{f} = vec4<f32>(0.0);");
+    }
+    for phase in (0..q).step_by(tile_quads) {
+        let len = tile_quads.min(q - phase);
+        if phase > 0 {
+            s.push_str("    workgroupBarrier();\n");
+        }
         let _ = writeln!(
             s,
-            "    var lo{f} = vec4<f32>(0.0);\n    var hi{f} = vec4<f32>(0.0);"
+            "    for (var i = lid.x; i < {}u; i = i + {WORKGROUP}u) {{
+        let frame = min(frame0 + i / {len}u, end - 1u);
+        xs[i] = x[frame * {q}u + {phase}u + i % {len}u];
+    }}
+    workgroupBarrier();",
+            FRAME_BLOCK * len
         );
+        phase_quads(&mut s, phase, len, q, qp);
     }
-    for k in (0..q).step_by(2) {
+    if shape.folded {
+        for f in 0..FRAME_BLOCK {
+            let _ = writeln!(
+                s,
+                "    {{
+        let c = ((chunk * (dims.seed_frames + 1u) + min(t0 + {f}u, dims.seed_frames)) * rows + row_c) / 4u;
+        store(frame0 + {f}u, end, rows, row0, acc{f} + gc[c]);
+    }}"
+            );
+        }
+    } else {
+        let _ = writeln!(s, "    let bias = wq(layer.b_ih / 4u + row_c / 4u);");
+        for f in 0..FRAME_BLOCK {
+            let _ = writeln!(
+                s,
+                "    store(frame0 + {f}u, end, rows, row0, acc{f} + bias);"
+            );
+        }
+    }
+    s.push_str("}\n");
+    s
+}
+
+/// The written-out multiply-adds of input quads `phase .. phase + len` (in workgroup memory at
+/// `f * len + k - phase`) for every frame of the block, weights in pairs from `p0`.
+fn phase_quads(s: &mut String, phase: usize, len: usize, q: usize, qp: usize) {
+    for k in (phase..phase + len).step_by(2) {
         s.push_str("    {\n");
         for r in 0..ROW_BLOCK {
             let _ = writeln!(s, "        let r{r} = wq2(p0 + {}u);", (r * qp + k) / 2);
@@ -159,43 +199,17 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
             let _ = writeln!(
                 s,
                 "        {{
-            let wl = mat4x4<f32>(r0[{half}], r1[{half}], r2[{half}], r3[{half}]);
-            let wh = mat4x4<f32>(r4[{half}], r5[{half}], r6[{half}], r7[{half}]);"
+            let wm = mat4x4<f32>(r0[{half}], r1[{half}], r2[{half}], r3[{half}]);"
             );
             for f in 0..FRAME_BLOCK {
                 let _ = writeln!(
                     s,
-                    "            let v{f} = xs[{}];\n            lo{f} = lo{f} + v{f} * wl;\n            hi{f} = hi{f} + v{f} * wh;",
-                    f * q + kk
+                    "            acc{f} = acc{f} + xs[{}] * wm;",
+                    f * len + kk - phase
                 );
             }
             s.push_str("        }\n");
         }
         s.push_str("    }\n");
     }
-    if shape.folded {
-        for f in 0..FRAME_BLOCK {
-            let _ = writeln!(
-                s,
-                "    {{
-        let c = ((chunk * (dims.seed_frames + 1u) + min(t0 + {f}u, dims.seed_frames)) * rows + row_c) / 4u;
-        store(frame0 + {f}u, end, rows, row0, lo{f} + gc[c], hi{f} + gc[c + 1u]);
-    }}"
-            );
-        }
-    } else {
-        let _ = writeln!(
-            s,
-            "    let b_lo = vec4<f32>(w(layer.b_ih + row_c), w(layer.b_ih + row_c + 1u), w(layer.b_ih + row_c + 2u), w(layer.b_ih + row_c + 3u));
-    let b_hi = vec4<f32>(w(layer.b_ih + row_c + 4u), w(layer.b_ih + row_c + 5u), w(layer.b_ih + row_c + 6u), w(layer.b_ih + row_c + 7u));"
-        );
-        for f in 0..FRAME_BLOCK {
-            let _ = writeln!(
-                s,
-                "    store(frame0 + {f}u, end, rows, row0, lo{f} + b_lo, hi{f} + b_hi);"
-            );
-        }
-    }
-    s.push_str("}\n");
-    s
 }

@@ -176,3 +176,56 @@ fn every_kernel_validates_with_packed_f16_weights() {
         }
     }
 }
+
+/// Bytes of workgroup memory a kernel declares.
+fn workgroup_bytes(source: &str) -> u32 {
+    let module = naga::front::wgsl::parse_str(source).expect("parses");
+    module
+        .global_variables
+        .iter()
+        .filter(|(_, var)| var.space == naga::AddressSpace::WorkGroup)
+        .map(|(_, var)| module.types[var.ty].inner.size(module.to_ctx()))
+        .sum()
+}
+
+#[test]
+fn every_kernel_fits_webgpus_default_workgroup_memory() {
+    // WebGPU's maxComputeWorkgroupStorageSize default, what the browser's device has; going
+    // past it is not always an error there (SwiftShader computed garbage).
+    const LIMIT: u32 = 16384;
+    for a in architectures() {
+        let mut sources = vec![
+            ("projection 1", shaders::project(Shape::first_layer(&a))),
+            ("projection 2", shaders::project(Shape::second_layer(&a))),
+            ("recurrent", shaders::recurrent(a.gru_hidden, None)),
+            (
+                "recurrent (subgroups)",
+                shaders::recurrent(a.gru_hidden, Some(8)),
+            ),
+            (
+                "layer norm",
+                shaders::layer_norm(a.chunk_frames, a.gru_hidden),
+            ),
+            ("input", shaders::input(Widths::of(&a), None)),
+            ("input (subgroups)", shaders::input(Widths::of(&a), Some(8))),
+            ("output", shaders::output(a.gru_hidden, None)),
+        ];
+        sources.extend(
+            shaders::ALL
+                .iter()
+                .map(|&(name, src)| (name, src.to_string())),
+        );
+        for (name, source) in sources {
+            let bytes = workgroup_bytes(&source);
+            assert!(
+                bytes > 0 || name.ends_with(".wgsl"),
+                "{name}: no workgroup memory?"
+            );
+            assert!(
+                bytes <= LIMIT,
+                "{name} for hidden {}: {bytes} bytes of workgroup memory, WebGPU guarantees {LIMIT}",
+                a.gru_hidden
+            );
+        }
+    }
+}
