@@ -9,12 +9,9 @@ use gesture_model::manifest::Architecture;
 
 use crate::codegen::{lane_parameter, weight_quad};
 
-/// Frames per workgroup (each second-layer weight texel fetched feeds this many frames).
-pub const FRAMES_PER_GROUP: usize = 4;
-
-/// Quads of workgroup memory for the hidden layers: 4 frames of the audio MLP plus the noise
-/// MLP, `4 * audio_hidden + noise_hidden <= 4 * HIDDEN_QUADS`.
-pub const HIDDEN_QUADS: usize = 320;
+/// Frames per workgroup (each second-layer weight texel fetched feeds this many frames;
+/// 34 = 2 x 17).
+pub const FRAMES_PER_GROUP: usize = 17;
 
 const HEADER: &str = "\
 // Generator, dispatch 1 of 8: the GRU-1 input frames x0 = [audio MLP, noise MLP, seed pose],
@@ -28,24 +25,25 @@ const HEADER: &str = "\
 // + W_ih[row, seed] . seed[slot] + b_ih[row] for slots 0 .. S - 1, and the same without the
 // seed for slot S (every later frame).
 //
-// One workgroup of 256 per 4 frames of a chunk (workgroup id x: frame block, y: chunk). First
-// the hidden layers: the audio MLP's of the 4 frames and the noise MLP's (the same for every
-// frame of a chunk, so once), into workgroup memory, and the chunk's seed poses; one barrier;
-// then invocation e computes element e of the audio features for all 4 frames (vec4 rows of
-// the second layers) or of the noise features (once); one barrier; then the workgroups of the
-// chunk share out the 6H rows of gc, 256 consecutive rows per workgroup (a workgroup past the
-// last row skips the part: a condition uniform over the workgroup). Frames past the chunk's
-// end (34 = 8 * 4 + 2) compute on its last frame and are not stored.
+// One workgroup of 256 per 17 frames of a chunk (workgroup id x: frame block, y: chunk).
+// First the hidden layers: the audio MLP's of the 17 frames and the noise MLP's (the same for
+// every frame of a chunk, so once), into workgroup memory, and the chunk's seed poses; one
+// barrier; then invocation e computes element e of the audio features for all 17 frames, each
+// weight quad of its row fetched once for all of them, or of the noise features (once); one
+// barrier; then the workgroups of the chunk share out the 6H rows of gc, 256 consecutive rows
+// at a time (a workgroup past the last row skips the part: a loop condition uniform over the
+// workgroup). Frames past the chunk's end compute on its last frame and are not stored.
 //
 // Why: on software rasterisers (lavapipe) every load from memory and every texel fetch is a
 // loop over the SIMD lanes, far dearer than the multiply-adds it feeds, so each fetched weight
-// texel feeds 4 frames (one frame per workgroup recomputed the noise MLP 34 times and fetched
-// every weight 34 times), and the noise and seed columns of W_ih (56% of the default model's
-// GRU-1 input) are fetched once per chunk here instead of once per block of frames in the
-// projection. The lanes of a subgroup read the same hidden and conditioning quads, so where
-// the device has fixed-width subgroups of S lanes (and the layer widths are multiples of S),
-// lane l loads quad l of each run of S and the others arrive by subgroupBroadcast at constant
-// lanes: S times fewer workgroup-memory loads.
+// texel feeds 17 frames (blocks of 4 frames made this kernel ~1.7x slower; one frame per
+// workgroup recomputed the noise MLP 34 times and fetched every weight 34 times), and the
+// noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched once per
+// chunk here instead of once per block of frames in the projection. The lanes of a subgroup
+// read the same hidden and conditioning quads, so where the device has fixed-width subgroups
+// of S lanes (and the layer widths are multiples of S), lane l loads quad l of each run of S
+// and the others arrive by subgroupBroadcast at constant lanes: S times fewer workgroup-memory
+// loads.
 ";
 
 /// The widths the kernel is generated for.
@@ -87,6 +85,18 @@ impl Widths {
             && (self.noise_hidden / 4).is_multiple_of(n)
     }
 
+    /// Quads of workgroup memory for the hidden layers: the audio MLP's of a block of frames,
+    /// then the noise MLP's.
+    fn hidden_quads(&self) -> usize {
+        FRAMES_PER_GROUP * self.audio_hidden / 4 + self.noise_hidden / 4
+    }
+
+    /// Bytes of workgroup memory the kernel needs (at most 16 KiB on every WebGPU device), for
+    /// a device whose subgroups are `lanes` wide (1 without subgroups).
+    pub fn workgroup_bytes(&self, lanes: usize) -> usize {
+        16 * (self.hidden_quads() + self.cond_quads(lanes))
+    }
+
     /// Quads of the conditioning vector in workgroup memory: the noise features, then the
     /// seed poses of the S seed frames, rounded up to whole runs of `lanes`.
     fn cond_quads(&self, lanes: usize) -> usize {
@@ -94,47 +104,86 @@ impl Widths {
     }
 }
 
-/// A second-layer dot product over `quads` hidden quads starting at the WGSL expression
-/// `base` (in `hidden`), into `acc`, with weight row quads from `w_row`.
-fn dot_loop(s: &mut String, acc: &str, base: &str, quads: usize, subgroup_size: Option<usize>) {
+/// Second-layer dot products of one weight row (quads from the WGSL value `w_row`) with
+/// several vectors of `quads` hidden quads, vector i starting at the WGSL expression
+/// `bases[i]` (in `hidden`), into accumulators `a0`, `a1`, ... declared here; each weight quad
+/// is fetched once for all of them.
+fn dot_frames(s: &mut String, bases: &[String], quads: usize, subgroup_size: Option<usize>) {
+    for f in 0..bases.len() {
+        let _ = writeln!(s, "            var a{f} = vec4<f32>(0.0);");
+    }
     // Rows of an even number of quads start on even quads (tensors are aligned to them), so
     // their weights come in pairs, one texel each where they are packed f16.
     let pairs = quads.is_multiple_of(2);
     match subgroup_size {
-        None if pairs => {
-            let _ = writeln!(
-                s,
-                "        for (var k = 0u; k < {quads}u; k = k + 2u) {{
-            let wp = wq2((w_row + k) / 2u);
-            {acc} = {acc} + wp[0] * hidden[{base} + k] + wp[1] * hidden[{base} + k + 1u];
-        }}"
-            );
-        }
         None => {
+            let step = if pairs { 2 } else { 1 };
             let _ = writeln!(
                 s,
-                "        for (var k = 0u; k < {quads}u; k = k + 1u) {{
-            {acc} = {acc} + wq(w_row + k) * hidden[{base} + k];
-        }}"
+                "            for (var k = 0u; k < {quads}u; k = k + {step}u) {{"
             );
+            if pairs {
+                s.push_str("                let wp = wq2((w_row + k) / 2u);\n");
+            } else {
+                s.push_str("                let wk = wq(w_row + k);\n");
+            }
+            for (f, h) in bases.iter().enumerate() {
+                if pairs {
+                    let _ = writeln!(
+                        s,
+                        "                a{f} = a{f} + wp[0] * hidden[{h} + k] + wp[1] * hidden[{h} + k + 1u];"
+                    );
+                } else {
+                    let _ = writeln!(s, "                a{f} = a{f} + wk * hidden[{h} + k];");
+                }
+            }
+            s.push_str("            }\n");
         }
         Some(n) => {
             for run in 0..quads / n {
-                let _ = writeln!(
-                    s,
-                    "        {{\n            let v = hidden[{base} + lane + {}u];",
-                    run * n
-                );
-                for l in 0..n {
-                    let fetch = weight_quad(s, "            ", "w_row", run * n + l, pairs);
+                s.push_str("            {\n");
+                for (f, h) in bases.iter().enumerate() {
                     let _ = writeln!(
                         s,
-                        "            {acc} = {acc} + {fetch} * subgroupBroadcast(v, {l}u);"
+                        "                let v{f} = hidden[{h} + {}u + lane];",
+                        run * n
                     );
                 }
-                s.push_str("        }\n");
+                for l in 0..n {
+                    let fetch = weight_quad(s, "                ", "w_row", run * n + l, pairs);
+                    let _ = writeln!(
+                        s,
+                        "                {{\n                    let wk = {fetch};"
+                    );
+                    for f in 0..bases.len() {
+                        let _ = writeln!(
+                            s,
+                            "                    a{f} = a{f} + wk * subgroupBroadcast(v{f}, {l}u);"
+                        );
+                    }
+                    s.push_str("                }\n");
+                }
+                s.push_str("            }\n");
             }
         }
+    }
+}
+
+/// The audio MLP's second layer for all frames of the block: output `e` (row `w_row`) of
+/// every frame, stored to x0.
+fn audio_second_layer(s: &mut String, aq: usize, subgroup_size: Option<usize>) {
+    let bases: Vec<String> = (0..FRAMES_PER_GROUP)
+        .map(|f| format!("{}u", f * aq))
+        .collect();
+    dot_frames(s, &bases, aq, subgroup_size);
+    s.push_str("            let bias = w(dims.a2_b + e);\n            let one = vec4<f32>(1.0);\n");
+    for f in 0..FRAMES_PER_GROUP {
+        let _ = writeln!(
+            s,
+            "            if (t0 + {f}u < dims.frames) {{
+                x0[(chunk0 + t0 + {f}u) * dims.audio_out + e] = leaky(dot(a{f}, one) + bias);
+            }}"
+        );
     }
 }
 
@@ -227,6 +276,7 @@ pub fn source(widths: Widths, subgroup_size: Option<usize>) -> String {
     let nq = widths.noise_hidden / 4;
     let noise_quads = widths.noise_out / 4;
     let cond_quads = widths.cond_quads(subgroup_size.unwrap_or(1));
+    let hidden_quads = widths.hidden_quads();
     let mut s = String::from(HEADER);
     // Writing into a String cannot fail.
     let _ = write!(
@@ -240,7 +290,7 @@ pub fn source(widths: Widths, subgroup_size: Option<usize>) -> String {
 const FRAMES_PER_GROUP: u32 = {FRAMES_PER_GROUP}u;
 
 // Hidden layers: the audio MLP's of frame f in quads f * {aq} .., the noise MLP's after them.
-var<workgroup> hidden: array<vec4<f32>, {HIDDEN_QUADS}>;
+var<workgroup> hidden: array<vec4<f32>, {hidden_quads}>;
 // The noise features (quads 0 .. {noise_quads}), then the seed poses of the seed frames.
 var<workgroup> cond: array<vec4<f32>, {cond_quads}>;
 
@@ -292,42 +342,19 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     for (var e = i; e < dims.audio_out + dims.noise_out; e = e + 256u) {{
         if (e < dims.audio_out) {{
             let w_row = dims.a2_w / 4u + e * {aq}u;
-            var a0 = vec4<f32>(0.0);
-            var a1 = vec4<f32>(0.0);
-            var a2 = vec4<f32>(0.0);
-            var a3 = vec4<f32>(0.0);
 "
     );
-    for f in 0..FRAMES_PER_GROUP {
-        dot_loop(
-            &mut s,
-            &format!("a{f}"),
-            &format!("{}u", f * aq),
-            aq,
-            subgroup_size,
-        );
-    }
+    audio_second_layer(&mut s, aq, subgroup_size);
     let _ = write!(
         s,
-        "            let bias = w(dims.a2_b + e);
-            let one = vec4<f32>(1.0);
-            let v = vec4<f32>(
-                leaky(dot(a0, one) + bias), leaky(dot(a1, one) + bias),
-                leaky(dot(a2, one) + bias), leaky(dot(a3, one) + bias));
-            for (var f = 0u; f < FRAMES_PER_GROUP; f = f + 1u) {{
-                if (t0 + f < dims.frames) {{
-                    x0[(chunk0 + t0 + f) * dims.audio_out + e] = v[f];
-                }}
-            }}
-        }} else {{
+        "        }} else {{
             let o = e - dims.audio_out;
             let w_row = dims.n2_w / 4u + o * {nq}u;
-            var a = vec4<f32>(0.0);
 "
     );
-    dot_loop(&mut s, "a", "noise_quad0", nq, subgroup_size);
+    dot_frames(&mut s, &["noise_quad0".to_string()], nq, subgroup_size);
     s.push_str(
-        "            cond[o >> 2u][o & 3u] = leaky(a.x + a.y + a.z + a.w + w(dims.n2_b + o));
+        "            cond[o >> 2u][o & 3u] = leaky(dot(a0, vec4<f32>(1.0)) + w(dims.n2_b + o));
         }
     }
 ",

@@ -256,6 +256,16 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
             "layers wider than {MAX_HIDDEN}"
         )));
     }
+    // The input MLPs keep a block of frames' hidden layers in workgroup memory (src/input.rs);
+    // with the widest subgroups the kernel is generated for (64 lanes pad the most).
+    let input_bytes = crate::input::Widths::of(a).workgroup_bytes(64);
+    if input_bytes > 16384 {
+        return Err(GpuError::Unsupported(format!(
+            "audio_hidden {} and noise_hidden {} need {input_bytes} bytes of workgroup memory \
+             in the input kernel, more than the 16384 WebGPU guarantees",
+            a.audio_hidden, a.noise_hidden
+        )));
+    }
     // The output MLP gives each hidden unit an invocation and holds a block of frames' hidden
     // layers in workgroup memory (src/output.rs).
     if a.out_hidden > crate::output::WORKGROUP {

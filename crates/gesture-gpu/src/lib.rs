@@ -25,9 +25,9 @@
 //! the bundled model, so the kernels that stream weights fetch each texel once for two quads),
 //! the projection computes 4-row x 17-frame register blocks with its input frames in workgroup
 //! memory read at constant addresses (the kernel is generated with its loop written out), the
-//! input and output MLPs work on 4 frames per workgroup, the recurrence is generated with its
-//! dot products written out so each invocation's weights stay in named values for all 34
-//! steps, and barriers are used only where the data dependence demands (the recurrence: 1 per
+//! input and output MLPs work on 17 and 9 frames per workgroup, the recurrence is generated
+//! with its dot products written out so each invocation's weights (two hidden units) stay in
+//! named values for all 34 steps, and barriers are used only where the data dependence demands (the recurrence: 1 per
 //! step; the LayerNorm reduction). Where the device has subgroup operations with one fixed
 //! width (lavapipe), the recurrence and the input and output MLPs share vectors among lanes
 //! with subgroup broadcasts instead of a memory read per quad and lane (see [`recurrent`]);
