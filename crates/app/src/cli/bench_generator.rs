@@ -33,8 +33,9 @@ pub struct BenchGeneratorArgs {
     /// Batch size of the throughput figures.
     #[arg(long, default_value_t = 16)]
     pub batch: usize,
-    /// Timed repetitions of each measurement (the median is printed).
-    #[arg(long, default_value_t = 10)]
+    /// Timed repetitions of each measurement (the median is printed; for B=1 also the 10th
+    /// and 90th percentiles).
+    #[arg(long, default_value_t = 30)]
     pub repeats: usize,
     /// Length of the whole-file measurement, in seconds of audio.
     #[arg(long, default_value_t = 60.0)]
@@ -56,7 +57,31 @@ const FILE_REPEATS: usize = 3;
 
 const BUNDLED_MANIFEST: &str = "crates/gesture-model/assets/default.json";
 
-fn median_s(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+/// Seconds each latency and throughput measurement first runs untimed. On lavapipe the first
+/// ~50 runs of a generator after start-up take ~1.5x longer (4 against 6-7 ms a chunk, then a
+/// steady 4.0-4.1 ms); one warm-up call left the median in between.
+const WARM_UP_S: f64 = 1.0;
+
+/// Runs `f` for [`WARM_UP_S`] seconds (at least twice), untimed.
+fn warm_up(mut f: impl FnMut() -> Result<()>) -> Result<()> {
+    let start = Instant::now();
+    let mut runs = 0;
+    while runs < 2 || start.elapsed().as_secs_f64() < WARM_UP_S {
+        f()?;
+        runs += 1;
+    }
+    Ok(())
+}
+
+/// The 10th, 50th and 90th percentiles of repeated timings, in seconds.
+#[derive(Clone, Copy)]
+struct Spread {
+    p10: f64,
+    median: f64,
+    p90: f64,
+}
+
+fn timed_s(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<Spread> {
     let mut times = Vec::with_capacity(repeats);
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
@@ -64,7 +89,16 @@ fn median_s(repeats: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
         times.push(start.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    Ok(Spread {
+        p10: at(0.1),
+        median: at(0.5),
+        p90: at(0.9),
+    })
+}
+
+fn median_s(repeats: usize, f: impl FnMut() -> Result<()>) -> Result<f64> {
+    Ok(timed_s(repeats, f)?.median)
 }
 
 fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
@@ -101,7 +135,8 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
     let one = inputs(&model, 1);
     let many = inputs(&model, batch);
     println!(
-        "generator: {} parameters, chunk {} frames; B = {batch} for throughput; median of {}",
+        "generator: {} parameters, chunk {} frames; B = {batch} for throughput; median of {} \
+         after {WARM_UP_S} s of warm-up",
         model.weights.parameter_count(),
         model.manifest.chunk.chunk_frames,
         args.repeats
@@ -116,14 +151,19 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         format!("chunks/s B={batch}")
     );
 
+    // B=1 latency percentiles of the GPU and PyTorch rows, printed after the table.
+    let mut spreads: Vec<(&str, Spread)> = Vec::new();
     let device = headless_device(false);
     match &device {
         Ok(d) => {
             let mut gpu1 = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
             let mut gpu_b = GpuGenerator::new(&d.device, &d.queue, &model.weights, batch)?;
-            gpu1.run(&one)?; // warm-up: shader compilation happens on first use
-            gpu_b.run(&many)?;
-            let latency = median_s(args.repeats, || Ok(gpu1.run(&one).map(drop)?))?;
+            // Shader compilation happens on first use, and the warm-up covers it.
+            warm_up(|| Ok(gpu1.run(&one).map(drop)?))?;
+            let spread = timed_s(args.repeats, || Ok(gpu1.run(&one).map(drop)?))?;
+            spreads.push(("WGSL", spread));
+            let latency = spread.median;
+            warm_up(|| Ok(gpu_b.run(&many).map(drop)?))?;
             let batch_s = median_s(args.repeats, || Ok(gpu_b.run(&many).map(drop)?))?;
             let subgroups = match gpu1.subgroup_size() {
                 Some(n) => format!("subgroups of {n}"),
@@ -152,6 +192,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
     }
 
     let cpu = CpuGenerator::new(model.weights.clone());
+    warm_up(|| Ok(cpu.forward(&one[0]).map(drop)?))?;
     let latency = median_s(args.repeats, || Ok(cpu.forward(&one[0]).map(drop)?))?;
     let batch_s = median_s(args.repeats.div_ceil(4), || {
         many.iter().try_for_each(|i| cpu.forward(i).map(drop))?;
@@ -171,15 +212,36 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
             .clone()
             .unwrap_or_else(|| PathBuf::from("trainer/.venv/bin/python"));
         match time_torch(&python, &manifest_path, batch, args.repeats) {
-            Ok((latency, batch_s, threads)) => row(
-                "PyTorch CPU (eval)",
-                Some(latency),
-                Some(batch_s),
-                batch,
-                &format!("{threads} threads"),
-            ),
+            Ok((spread, batch_s, threads)) => {
+                spreads.push(("PyTorch", spread));
+                row(
+                    "PyTorch CPU (eval)",
+                    Some(spread.median),
+                    Some(batch_s),
+                    batch,
+                    &format!("{threads} threads"),
+                )
+            }
             Err(error) => println!("PyTorch CPU: skipped, {error:#}"),
         }
+    }
+    if !spreads.is_empty() {
+        let text: Vec<String> = spreads
+            .iter()
+            .map(|(name, t)| {
+                format!(
+                    "{name} {:.2} / {:.2} / {:.2}",
+                    t.p10 * 1e3,
+                    t.median * 1e3,
+                    t.p90 * 1e3
+                )
+            })
+            .collect();
+        println!(
+            "B=1 ms/chunk p10 / median / p90 of {} runs: {}",
+            args.repeats,
+            text.join("; ")
+        );
     }
 
     // A whole file, chunk by chunk (seeds depend on the previous chunk, so B = 1).
@@ -328,37 +390,43 @@ fn stage_times(
     Ok(())
 }
 
-/// PyTorch latency (B=1), batch time and thread count, measured by the trainer's Python.
+/// PyTorch latency (B=1), median batch time and thread count, measured by the trainer's
+/// Python.
 fn time_torch(
     python: &Path,
     manifest: &Path,
     batch: usize,
     repeats: usize,
-) -> Result<(f64, f64, u32)> {
+) -> Result<(Spread, f64, u32)> {
     let script = r#"
 import sys, time, torch
 from pathlib import Path
 from gesticulate_trainer.export import load_exported
 model, _ = load_exported(Path(sys.argv[1]))
-batch, repeats = int(sys.argv[2]), int(sys.argv[3])
+batch, repeats, warm_up_s = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
 c = model.config
 def timed(b):
     audio = torch.randn(b, c.chunk_frames, c.audio_dim)
     z = torch.randn(b, c.noise_dim)
     seed = torch.zeros(b, c.chunk_frames, c.pose_dim)
     with torch.inference_mode():
-        model(audio, z, seed)
+        start, runs = time.perf_counter(), 0
+        while runs < 2 or time.perf_counter() - start < warm_up_s:
+            model(audio, z, seed); runs += 1
         times = []
         for _ in range(repeats):
             t = time.perf_counter(); model(audio, z, seed); times.append(time.perf_counter() - t)
-    return sorted(times)[len(times) // 2]
-print(timed(1), timed(batch), torch.get_num_threads())
+    times.sort()
+    return [times[round((len(times) - 1) * q)] for q in (0.1, 0.5, 0.9)]
+one = timed(1)
+print(*one, timed(batch)[1], torch.get_num_threads())
 "#;
     let output = Command::new(python)
         .args(["-c", script])
         .arg(manifest)
         .arg(batch.to_string())
         .arg(repeats.to_string())
+        .arg(WARM_UP_S.to_string())
         .env("PYTHONPATH", "trainer")
         .output()
         .with_context(|| format!("running {}", python.display()))?;
@@ -367,8 +435,13 @@ print(timed(1), timed(batch), torch.get_num_threads())
     }
     let text = String::from_utf8_lossy(&output.stdout);
     let fields: Vec<&str> = text.split_whitespace().collect();
-    let [latency, batch_s, threads] = fields[..] else {
+    let [p10, median, p90, batch_s, threads] = fields[..] else {
         bail!("unexpected output from the PyTorch timing: {text:?}");
     };
-    Ok((latency.parse()?, batch_s.parse()?, threads.parse()?))
+    let spread = Spread {
+        p10: p10.parse()?,
+        median: median.parse()?,
+        p90: p90.parse()?,
+    };
+    Ok((spread, batch_s.parse()?, threads.parse()?))
 }
