@@ -85,9 +85,20 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; 
   # torch from PyPI brings its CUDA libraries: about 6 GiB installed.
   need_space 7168 "the trainer's Python environment (torch)"
 fi
-if [ ! -x "$VENV/bin/python" ]; then
+if [ ! -x "$VENV/bin/pip" ]; then
   say "creating the trainer's virtual environment"
-  python3 -m venv "$VENV"
+  # pip is bootstrapped in a second step so that its output is kept: venv swallows it. A venv
+  # left half made is removed, so the next run starts over instead of finding no pip.
+  ENSUREPIP_LOG="$ROOT/trainer/.ensurepip.log"
+  if ! python3 -m venv --without-pip "$VENV" >"$ENSUREPIP_LOG" 2>&1 ||
+    ! "$VENV/bin/python" -m ensurepip --upgrade --default-pip >>"$ENSUREPIP_LOG" 2>&1; then
+    tail -n 30 "$ENSUREPIP_LOG" >&2
+    rm -rf "$VENV"
+    echo "setup: creating the trainer's virtual environment failed (log above; $(free_mib) MiB" \
+      "of disk free)" >&2
+    exit 1
+  fi
+  rm -f "$ENSUREPIP_LOG"
 fi
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
   say "installing the trainer and its dependencies (torch is large; once)"
