@@ -64,6 +64,8 @@ class ModelConfig:
     # 1, 2, 1, 2, 1, 1) and the widths of its head after the flattened convolutions.
     critic_channels: list[int] = field(default_factory=lambda: [128, 256, 256, 512, 512, 1024])
     critic_head: list[int] = field(default_factory=lambda: [256, 64])
+    # > 0 feeds the critic's pose branch frame-to-frame differences too (times this scale).
+    critic_velocity_scale: float = 0.0
 
 
 @dataclass
@@ -163,6 +165,7 @@ class Config:
             branch_out=m.critic_branch_out,
             convs=convs,
             head=(m.critic_channels[-1], *m.critic_head, 1),
+            velocity_scale=m.critic_velocity_scale,
         )
 
 
@@ -201,6 +204,8 @@ def _check(config: Config) -> None:
         )
     if min(m.critic_head, default=1) < 1:
         problems.append("model.critic_head widths must be positive")
+    if not m.critic_velocity_scale >= 0:  # also rejects NaN
+        problems.append("model.critic_velocity_scale must be 0 (off) or positive")
     if not 0 < m.seed_frames < m.chunk_frames:
         problems.append("model.seed_frames must be between 0 and model.chunk_frames")
     if not 0 <= t.first_chunk_fraction <= 1:

@@ -110,6 +110,10 @@ class CriticConfig:
         (512, 1024, 3, 1),
     )
     head: tuple[int, ...] = (1024, 256, 64, 1)
+    # 0 (the authors' critic): the pose branch sees the poses. > 0: it also sees each frame's
+    # difference from the previous one times this scale, which makes holds (near-zero
+    # differences) as visible to the critic as poses are.
+    velocity_scale: float = 0.0
 
 
 def conv_lengths(config: CriticConfig) -> list[int]:
@@ -130,7 +134,8 @@ class Critic(nn.Module):
         c = config or CriticConfig()
         self.config = c
         self.audio_net = _mlp2(c.audio_dim, c.branch_hidden, c.branch_out)
-        self.pose_net = _mlp2(c.pose_dim, c.branch_hidden, c.branch_out)
+        pose_inputs = c.pose_dim * (2 if c.velocity_scale > 0 else 1)
+        self.pose_net = _mlp2(pose_inputs, c.branch_hidden, c.branch_out)
         lengths = conv_lengths(c)
         if lengths[-1] < 1:
             raise ValueError(f"chunk of {c.chunk_frames} frames is too short for the critic")
@@ -148,6 +153,10 @@ class Critic(nn.Module):
         self.head = nn.Sequential(*head)
 
     def forward(self, audio: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        if self.config.velocity_scale > 0:
+            # The first frame has no predecessor in the chunk: its difference is zero.
+            velocity = torch.diff(pose, dim=1, prepend=pose[:, :1])
+            pose = torch.cat([pose, velocity * self.config.velocity_scale], dim=-1)
         x = torch.cat([self.audio_net(audio), self.pose_net(pose)], dim=-1)
         x = self.convs(x.transpose(1, 2))
         return self.head(x.flatten(1)).squeeze(-1)

@@ -94,3 +94,29 @@ def test_critic_shapes_and_parameter_count():
         + linear(1024, 256) + linear(256, 64) + linear(64, 1)
     )  # fmt: skip
     assert parameter_count(critic) == expected
+
+
+def test_velocity_critic_sees_frame_differences():
+    """With velocity_scale the pose branch takes [pose, scale * diff(pose)]: a hold (every
+    difference zero) scores as it would without the velocity inputs, moving poses do not."""
+    torch.manual_seed(0)
+    plain = Critic(CriticConfig())
+    torch.manual_seed(0)
+    moving = Critic(CriticConfig(velocity_scale=10.0))
+    assert moving.pose_net[0].in_features == 72
+    # Copy the shared weights so that the two critics differ only in the velocity inputs.
+    with torch.no_grad():
+        moving.pose_net[0].weight[:, :36] = plain.pose_net[0].weight
+        moving.pose_net[0].weight[:, 36:] = 0.0
+        moving.pose_net[0].bias.copy_(plain.pose_net[0].bias)
+    for name, tensor in plain.state_dict().items():
+        if not name.startswith("pose_net.0."):
+            moving.state_dict()[name].copy_(tensor)
+    audio, pose = torch.randn(2, 34, 3), torch.randn(2, 34, 36)
+    assert torch.allclose(moving(audio, pose), plain(audio, pose), atol=1e-6)
+    # The velocity weights act on scale * (pose[t] - pose[t-1]), zero on the first frame.
+    with torch.no_grad():
+        moving.pose_net[0].weight[:, 36:] = torch.randn(32, 36) * 0.1
+    hold = pose[:, :1].expand(-1, 34, -1)
+    assert torch.allclose(moving(audio, hold), plain(audio, hold), atol=1e-6)
+    assert not torch.allclose(moving(audio, pose), plain(audio, pose), atol=1e-3)
