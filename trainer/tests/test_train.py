@@ -48,15 +48,21 @@ def test_tiny_wgan_trains_and_its_losses_move(wgan_run, dataset):
     assert summary["step"] == 40
     train_log = _records(run, "train")
     assert [r["step"] for r in train_log] == list(range(5, 41, 5))
-    first, last = train_log[0], train_log[-1]
+    first = train_log[0]
     for key in ("loss_critic", "wasserstein", "gradient_penalty", "adversarial", "continuity"):
         assert np.isfinite([r[key] for r in train_log]).all(), key
+
+    def late(key: str) -> float:
+        """Median over the second half of the run: a single logged mean of 5 steps is noisy
+        (and its rounding differs between CPUs), the trend is not."""
+        return float(np.median([r[key] for r in train_log[len(train_log) // 2 :]]))
+
     # The critic meets its gradient-penalty constraint (the penalty starts near 1 for a
     # random critic) and its loss falls with it.
-    assert last["gradient_penalty"] < 0.5 * first["gradient_penalty"]
-    assert last["loss_critic"] < 0.5 * first["loss_critic"]
+    assert late("gradient_penalty") < 0.5 * first["gradient_penalty"]
+    assert late("loss_critic") < 0.5 * first["loss_critic"]
     # The generator learns to continue its seed.
-    assert last["continuity"] < 0.85 * first["continuity"]
+    assert late("continuity") < 0.85 * first["continuity"]
     dev = _records(run, "dev")
     assert [r["step"] for r in dev] == [20, 40]
     assert all(np.isfinite(r["dev_kde_rotations"]) for r in dev)
