@@ -264,6 +264,71 @@ fn storage(
     })
 }
 
+/// The buffers GRU-1's input kernel works with for `chunks` chunks: the packed inputs it reads
+/// (`inputs_floats` long), the audio MLP's per-frame features it writes (`x0`) and the folded
+/// noise and seed terms (`gc`). The batch path and the sequence path each own one set.
+struct InputBuffers {
+    inputs: wgpu::Buffer,
+    x0: wgpu::Buffer,
+    gc: wgpu::Buffer,
+}
+
+impl InputBuffers {
+    fn new(
+        device: &wgpu::Device,
+        a: &Architecture,
+        chunks: usize,
+        inputs_floats: usize,
+        prefix: &str,
+    ) -> Self {
+        let none = wgpu::BufferUsages::empty();
+        let audio_floats = chunks * a.chunk_frames * a.audio_out;
+        Self {
+            inputs: storage(
+                device,
+                &format!("{prefix}inputs"),
+                inputs_floats,
+                wgpu::BufferUsages::COPY_DST,
+            ),
+            x0: storage(
+                device,
+                &format!("{prefix}gru1 audio features"),
+                audio_floats,
+                none,
+            ),
+            gc: storage(
+                device,
+                &format!("{prefix}gru1 folded terms"),
+                chunks * folded_floats(a),
+                none,
+            ),
+        }
+    }
+}
+
+/// A storage buffer of `floats` normalised poses that the output kernel writes, and the
+/// `MAP_READ` buffer they are copied into to be read back.
+fn pose_buffers(
+    device: &wgpu::Device,
+    floats: usize,
+    prefix: &str,
+) -> (wgpu::Buffer, wgpu::Buffer) {
+    let copy_dst = wgpu::BufferUsages::COPY_DST;
+    let poses = storage(
+        device,
+        &format!("{prefix}poses"),
+        floats,
+        wgpu::BufferUsages::COPY_SRC | copy_dst,
+    );
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(&format!("{prefix}poses readback")),
+        size: (floats * 4) as u64,
+        usage: wgpu::BufferUsages::MAP_READ | copy_dst,
+        mapped_at_creation: false,
+    });
+    (poses, staging)
+}
+
 /// Uploads `words` (four 32-bit words per texel) as a weight texture of `format` (see
 /// `layout`).
 fn weight_texture(
@@ -351,19 +416,8 @@ impl GpuGenerator {
         let inputs_layout = input_layout(a, max_batch);
         let copy_dst = wgpu::BufferUsages::COPY_DST;
         let none = wgpu::BufferUsages::empty();
-        let inputs = storage(device, "generator inputs", inputs_layout.len, copy_dst);
-        let x0 = storage(
-            device,
-            "gru1 audio features",
-            max_batch * t * a.audio_out,
-            none,
-        );
-        let gc = storage(
-            device,
-            "gru1 folded terms",
-            max_batch * folded_floats(a),
-            none,
-        );
+        let InputBuffers { inputs, x0, gc } =
+            InputBuffers::new(device, a, max_batch, inputs_layout.len, "generator ");
         let g = storage(
             device,
             "gru input projections",
@@ -372,19 +426,7 @@ impl GpuGenerator {
         );
         let hid = storage(device, "gru outputs", max_batch * 2 * t * h, none);
         let xn = storage(device, "normalised gru outputs", max_batch * t * h, none);
-        let pose_floats = max_batch * t * a.pose_dim;
-        let poses = storage(
-            device,
-            "poses",
-            pose_floats,
-            wgpu::BufferUsages::COPY_SRC | copy_dst,
-        );
-        let staging = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("poses readback"),
-            size: (pose_floats * 4) as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let (poses, staging) = pose_buffers(device, max_batch * t * a.pose_dim, "");
 
         // `streams`: a kernel that reads the streaming texture (`stream_view`).
         let module = |label: &str, source: &str, streams: bool| {

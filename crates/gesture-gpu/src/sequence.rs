@@ -24,7 +24,9 @@
 use gesture_model::{ModelError, SequenceChunk};
 
 use crate::layout::{input_layout, Dims, InputLayout};
-use crate::{bind_group, encoder, folded_floats, record_pass, storage, GpuError, GpuGenerator};
+use crate::{
+    bind_group, encoder, pose_buffers, record_pass, storage, GpuError, GpuGenerator, InputBuffers,
+};
 
 /// Chunks per submission of [`GpuGenerator::run_sequence`] (96 s of audio at the default hop);
 /// longer sequences take several submissions, the seed carried over on the device.
@@ -64,40 +66,18 @@ impl GpuGenerator {
             let (t, h, s) = (a.chunk_frames, a.gru_hidden, SEQUENCE_SEGMENT_CHUNKS);
             let device = &self.device;
             let layout = input_layout(&a, s);
-            let none = wgpu::BufferUsages::empty();
-            let copy_dst = wgpu::BufferUsages::COPY_DST;
             let dims = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("sequence dims"),
                 size: size_of::<Dims>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | copy_dst,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            let inputs = storage(device, "sequence inputs", layout.len, copy_dst);
-            let x0 = storage(
-                device,
-                "sequence gru1 audio features",
-                s * t * a.audio_out,
-                none,
-            );
-            let gc = storage(
-                device,
-                "sequence gru1 folded terms",
-                s * folded_floats(&a),
-                none,
-            );
+            let InputBuffers { inputs, x0, gc } =
+                InputBuffers::new(device, &a, s, layout.len, "sequence ");
             let g1 = storage(device, "sequence gru1 projections", s * t * 6 * h, {
                 wgpu::BufferUsages::COPY_SRC
             });
-            let pose_floats = s * t * a.pose_dim;
-            let poses = storage(device, "sequence poses", pose_floats, {
-                wgpu::BufferUsages::COPY_SRC | copy_dst
-            });
-            let staging = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("sequence poses readback"),
-                size: (pose_floats * 4) as u64,
-                usage: wgpu::BufferUsages::MAP_READ | copy_dst,
-                mapped_at_creation: false,
-            });
+            let (poses, staging) = pose_buffers(device, s * t * a.pose_dim, "sequence ");
             let input_bind = bind_group(
                 device,
                 &self.stages[0].pipeline,
