@@ -98,6 +98,9 @@ class TrainConfig:
     device: str = "auto"
     # torch.set_num_threads (0: leave torch's default).
     threads: int = 0
+    # An export (NAME.json) whose generator weights a new run starts from, e.g. the bundled
+    # model to fine-tune on another corpus; its architecture must match. "": random weights.
+    init_generator: str = ""
     log_every: int = 10
     checkpoint_every: int = 100
     eval_every: int = 100

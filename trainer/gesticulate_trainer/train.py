@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,7 @@ from gesticulate_trainer import losses
 from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
 from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
+from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.model import Critic, Generator, parameter_count
 
 
@@ -144,6 +145,22 @@ def set_rng_state(state: dict[str, Any], noise: torch.Generator) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
+def init_from_export(generator: Generator, manifest_path: Path) -> None:
+    """Loads an export's generator weights into `generator` (train.init_generator): the same
+    in every process, so data-parallel replicas start identical."""
+    try:
+        exported, _ = load_exported(manifest_path)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise TrainError(f"train.init_generator: cannot read {manifest_path}: {error}") from error
+    # Dropout is a training choice, not a shape: a fine-tuning run may change it.
+    if replace(exported.config, dropout=generator.config.dropout) != generator.config:
+        raise TrainError(
+            f"train.init_generator: {manifest_path} has architecture {exported.config}, "
+            f"this run's model section gives {generator.config}"
+        )
+    generator.load_state_dict(exported.state_dict())
+
+
 def describe_corpus(dataset: Path) -> str:
     """What the dataset was prepared from, for the manifest's provenance, naming no absolute
     path: the synthetic corpus' generator settings when `prepare` read one, else folder names."""
@@ -230,7 +247,10 @@ class Trainer:
         self.wgan = t.objective == "wgan"
 
         torch.manual_seed(t.seed)  # identical initial weights in every process
-        self.generator = Generator(config.generator_config()).to(self.device)
+        self.generator = Generator(config.generator_config())
+        if t.init_generator:
+            init_from_export(self.generator, Path(t.init_generator))
+        self.generator.to(self.device)
         self.critic = Critic(config.critic_config()).to(self.device) if self.wgan else None
         betas = (t.adam_beta1, t.adam_beta2)
         self.opt_g = torch.optim.Adam(self.generator.parameters(), lr=t.lr_generator, betas=betas)

@@ -15,7 +15,7 @@ from gesticulate_trainer.config import load_config
 from gesticulate_trainer.dataset import load_stats
 from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.synthesis import synthesize
-from gesticulate_trainer.train import Trainer, train
+from gesticulate_trainer.train import Trainer, TrainError, train
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -197,3 +197,25 @@ def test_two_feature_variant_trains_and_exports(dataset, tmp_path):
     stats = load_stats(dataset)
     np.testing.assert_allclose(manifest["audio"]["std"], stats.audio_std[:2], rtol=1e-6)
     assert manifest["architecture"]["audio_dim"] == 2
+
+
+def test_a_run_can_start_from_an_export(wgan_run, dataset, tmp_path):
+    """train.init_generator: a new run's generator starts with the export's weights (then
+    trains on); an export of another architecture is refused, naming the file."""
+    run, _ = wgan_run
+    out = tmp_path / "export"
+    rc = main(["train", "--run-dir", str(run), "--resume", "--quiet", "--export", str(out)])
+    assert rc == 0
+    exported, _ = load_exported(out / "default.json")
+    config = tiny_config(dataset, f'train.init_generator="{out / "default.json"}"')
+    trainer = Trainer(config, tmp_path / "fine-tune", progress=False)
+    for name, tensor in exported.state_dict().items():
+        assert torch.equal(trainer.generator.state_dict()[name], tensor), name
+    wider = tiny_config(
+        dataset, f'train.init_generator="{out / "default.json"}"', "model.gru_hidden=24"
+    )
+    with pytest.raises(TrainError, match="default.json has architecture"):
+        Trainer(wider, tmp_path / "wider", progress=False)
+    missing = tiny_config(dataset, f'train.init_generator="{tmp_path / "none.json"}"')
+    with pytest.raises(TrainError, match="cannot read"):
+        Trainer(missing, tmp_path / "missing", progress=False)
