@@ -7,7 +7,7 @@ use std::fmt::Write;
 
 use gesture_model::manifest::Architecture;
 
-use crate::codegen::{lane_parameter, weight_quad};
+use crate::codegen::{broadcast_accumulate, lane_parameter, weight_quad};
 
 /// Frames per workgroup (each second-layer weight texel fetched feeds this many frames;
 /// 34 = 2 x 17).
@@ -149,20 +149,8 @@ fn dot_frames(s: &mut String, bases: &[String], quads: usize, subgroup_size: Opt
                         run * n
                     );
                 }
-                for l in 0..n {
-                    let fetch = weight_quad(s, "                ", "w_row", run * n + l, pairs);
-                    let _ = writeln!(
-                        s,
-                        "                {{\n                    let wk = {fetch};"
-                    );
-                    for f in 0..bases.len() {
-                        let _ = writeln!(
-                            s,
-                            "                    a{f} = a{f} + wk * subgroupBroadcast(v{f}, {l}u);"
-                        );
-                    }
-                    s.push_str("                }\n");
-                }
+                let indent = "                ";
+                broadcast_accumulate(s, indent, "w_row", run * n, n, bases.len(), pairs);
                 s.push_str("            }\n");
             }
         }

@@ -27,11 +27,11 @@
 //! memory read at constant addresses (the kernel is generated with its loop written out), the
 //! input and output MLPs work on 17 and 9 frames per workgroup, the recurrence is generated
 //! with its dot products written out so each invocation's weights (two hidden units) stay in
-//! named values for all 34 steps, and barriers are used only where the data dependence demands (the recurrence: 1 per
-//! step; the LayerNorm reduction). Where the device has subgroup operations with one fixed
-//! width (lavapipe), the recurrence and the input and output MLPs share vectors among lanes
-//! with subgroup broadcasts instead of a memory read per quad and lane (see [`recurrent`]);
-//! [`headless_device`] asks for the feature.
+//! named values for all 34 steps, and barriers are used only where the data dependence
+//! demands (the recurrence: 1 per step; the LayerNorm reduction). Where the device has
+//! subgroup operations with one fixed width (lavapipe), the recurrence and the input and output
+//! MLPs share vectors among lanes with subgroup broadcasts instead of a memory read per quad
+//! and lane (see [`recurrent`]); [`headless_device`] asks for the feature.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
 //!

@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use crate::codegen::{lane_parameter, weight_quad};
+use crate::codegen::{broadcast_accumulate, lane_parameter};
 
 /// Frames per workgroup (each weight texel fetched feeds this many frames; 34 = 4 x 9 - 2).
 pub const FRAMES_PER_GROUP: usize = 9;
@@ -121,18 +121,9 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
             for f in 0..frames {
                 let _ = writeln!(s, "        let v{f} = x[x{f} + k0 + lane];");
             }
-            for l in 0..n {
-                // Pairs start at even quads: k0 is a multiple of n, so n must be even.
-                let fetch = weight_quad(&mut s, "        ", "w_base + k0", l, n.is_multiple_of(2));
-                let _ = writeln!(s, "        {{\n            let wk = {fetch};");
-                for f in 0..frames {
-                    let _ = writeln!(
-                        s,
-                        "            a{f} = a{f} + wk * subgroupBroadcast(v{f}, {l}u);"
-                    );
-                }
-                s.push_str("        }\n");
-            }
+            // Pairs start at even quads: k0 is a multiple of n, so n must be even.
+            let pairs = n.is_multiple_of(2);
+            broadcast_accumulate(&mut s, "        ", "w_base + k0", 0, n, frames, pairs);
             s.push_str("    }\n");
         }
     }
