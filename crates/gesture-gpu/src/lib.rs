@@ -98,10 +98,10 @@ pub mod shaders {
         format!("{COMMON}{}", crate::input::source(widths, subgroup_size))
     }
 
-    /// The output-MLP kernel for GRU width `hidden`, prelude included: generated, not a file
-    /// (see [`crate::output`]); `subgroup_size` as for [`recurrent`].
-    pub fn output(hidden: usize, subgroup_size: Option<usize>) -> String {
-        format!("{COMMON}{}", crate::output::source(hidden, subgroup_size))
+    /// The output-MLP kernel for GRU width `hidden` and hidden-layer width `out_hidden`,
+    /// prelude included: generated, not a file (see [`crate::output`]).
+    pub fn output(hidden: usize, out_hidden: usize) -> String {
+        format!("{COMMON}{}", crate::output::source(hidden, out_hidden))
     }
 
     /// The LayerNorm kernel for chunks of `frames` x `hidden`, prelude included: generated,
@@ -463,14 +463,12 @@ impl GpuGenerator {
         let device_subgroups = fixed_subgroup_size(device);
         let recurrent_pipeline =
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
-        let output_pipeline = streaming("generator_output", &shaders::output(h, device_subgroups));
+        let output_pipeline = streaming("generator_output", &shaders::output(h, a.out_hidden));
         let widths = input::Widths::of(a);
         let input_pipeline =
             streaming("generator_input", &shaders::input(widths, device_subgroups));
         let subgroup_size = device_subgroups.filter(|&n| {
-            recurrent::supports_subgroup_size(h, n)
-                || output::supports_subgroup_size(h, n)
-                || widths.supports_subgroup_size(n)
+            recurrent::supports_subgroup_size(h, n) || widths.supports_subgroup_size(n)
         });
         let norm_pipeline = pipeline("layer_norm", &shaders::layer_norm(t, h));
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);

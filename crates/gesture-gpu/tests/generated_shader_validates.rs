@@ -42,9 +42,8 @@ fn check_subgroup_variant(kernel: &str, source: String, what: &str) {
     }
 }
 
-/// (hidden width, subgroup width) pairs of the hidden-width kernels' subgroup tests.
-const SUBGROUP_CASES: [(usize, usize); 6] =
-    [(32, 8), (256, 4), (256, 8), (256, 16), (256, 32), (256, 64)];
+/// (hidden width, subgroup width) pairs of the recurrence's subgroup tests.
+const SUBGROUP_CASES: [(usize, usize); 5] = [(64, 8), (256, 4), (256, 8), (256, 16), (256, 32)];
 
 #[test]
 fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
@@ -52,8 +51,15 @@ fn recurrent_subgroup_kernel_validates_for_common_subgroup_widths() {
         let what = format!("hidden {hidden}, subgroups of {n}");
         check_subgroup_variant("recurrent", shaders::recurrent(hidden, Some(n)), &what);
     }
-    // Widths the subgroups do not divide get the portable kernel.
-    assert!(!shaders::recurrent(16, Some(8)).contains("subgroup_invocation_id"));
+    // Widths the subgroups do not divide, and workgroups (8 units per invocation) that are
+    // not whole subgroups, get the portable kernel.
+    for (hidden, n) in [(16, 8), (32, 8), (256, 64)] {
+        let source = shaders::recurrent(hidden, Some(n));
+        assert!(
+            !source.contains("subgroup_invocation_id"),
+            "hidden {hidden}, subgroups of {n}"
+        );
+    }
 }
 
 /// The tiny and bundled models' widths.
@@ -116,18 +122,19 @@ fn layer_norm_kernel_validates_for_tiny_and_default_blocks() {
 }
 
 #[test]
-fn output_kernel_validates_portable_and_with_subgroups() {
-    for hidden in [16, 256] {
-        if let Err(error) = validate(&shaders::output(hidden, None)) {
-            panic!("output kernel for hidden {hidden}: {error}");
+fn output_kernel_validates_for_tiny_and_default_widths() {
+    for a in architectures() {
+        if let Err(error) = validate(&shaders::output(a.gru_hidden, a.out_hidden)) {
+            panic!(
+                "output kernel for {} -> {}: {error}",
+                a.gru_hidden, a.out_hidden
+            );
         }
     }
-    for (hidden, n) in SUBGROUP_CASES {
-        let what = format!("hidden {hidden}, subgroups of {n}");
-        check_subgroup_variant("output", shaders::output(hidden, Some(n)), &what);
+    // Widths past one staging tile of the input.
+    if let Err(error) = validate(&shaders::output(512, 128)) {
+        panic!("output kernel for 512 -> 128: {error}");
     }
-    // Widths the subgroups do not divide get the portable kernel.
-    assert!(!shaders::output(16, Some(8)).contains("subgroup_invocation_id"));
 }
 
 #[test]
@@ -165,7 +172,10 @@ fn every_kernel_validates_with_packed_f16_weights() {
     sources.push(("recurrent".into(), shaders::recurrent(256, None)));
     sources.push(("layer norm".into(), shaders::layer_norm(34, 256)));
     sources.push(("input".into(), shaders::input(Widths::of(&default), None)));
-    sources.push(("output".into(), shaders::output(256, None)));
+    sources.push((
+        "output".into(),
+        shaders::output(default.gru_hidden, default.out_hidden),
+    ));
     for (name, source) in sources {
         let packed = with_weight_format(&source, WeightFormat::PackedF16);
         assert!(packed.contains("texture_2d<u32>"), "{name}");
@@ -208,7 +218,7 @@ fn every_kernel_fits_webgpus_default_workgroup_memory() {
             ),
             ("input", shaders::input(Widths::of(&a), None)),
             ("input (subgroups)", shaders::input(Widths::of(&a), Some(8))),
-            ("output", shaders::output(a.gru_hidden, None)),
+            ("output", shaders::output(a.gru_hidden, a.out_hidden)),
         ];
         sources.extend(
             shaders::ALL
