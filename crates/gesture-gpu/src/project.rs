@@ -68,6 +68,8 @@ pub struct Shape {
     /// GRU-1: the rest of `W_ih x` and the bias come per chunk from the input kernel's `gc`
     /// (see src/input.rs) instead of `b_ih`.
     pub folded: bool,
+    /// Seed frames S of the folded terms: frames t < S take slot t of `gc`, later ones slot S.
+    pub seed_frames: usize,
 }
 
 impl Shape {
@@ -77,6 +79,7 @@ impl Shape {
             input_quads: a.audio_out / 4,
             row_quads: crate::layout::w_ih_row_quads(a.gru_input()),
             folded: true,
+            seed_frames: a.seed_frames,
         }
     }
 
@@ -86,6 +89,7 @@ impl Shape {
             input_quads: a.gru_hidden / 4,
             row_quads: crate::layout::w_ih_row_quads(a.gru_hidden),
             folded: false,
+            seed_frames: a.seed_frames,
         }
     }
 }
@@ -163,13 +167,27 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         phase_quads(&mut s, phase, len, q, qp);
     }
     if shape.folded {
+        // Frames t < S of a chunk take slot t of gc, later ones slot S. Where the seed frames
+        // all lie in the first block, each invocation loads slots 0 ..= S once (on llvmpipe
+        // each load is a loop over the SIMD lanes) instead of a slot per frame.
+        let seeds = shape.seed_frames;
+        let _ = writeln!(
+            s,
+            "    let slots = chunk * {slots}u * rows + row_c;
+    let later = gc[(slots + {seeds}u * rows) / 4u];",
+            slots = seeds + 1
+        );
         for f in 0..FRAME_BLOCK {
+            let term = if seeds > FRAME_BLOCK {
+                format!("gc[(slots + min(t0 + {f}u, {seeds}u) * rows) / 4u]")
+            } else if f < seeds {
+                format!("select(later, gc[(slots + {f}u * rows) / 4u], t0 == 0u)")
+            } else {
+                "later".to_string()
+            };
             let _ = writeln!(
                 s,
-                "    {{
-        let c = ((chunk * (dims.seed_frames + 1u) + min(t0 + {f}u, dims.seed_frames)) * rows + row_c) / 4u;
-        store(frame0 + {f}u, end, rows, row0, acc{f} + gc[c]);
-    }}"
+                "    store(frame0 + {f}u, end, rows, row0, acc{f} + {term});"
             );
         }
     } else {

@@ -92,14 +92,25 @@ fn architectures() -> [Architecture; 2] {
 
 #[test]
 fn projection_kernel_validates_for_tiny_and_default_widths() {
-    // GRU-1 (audio features, the rest folded) and GRU-2 (hidden), and an odd input width.
+    // GRU-1 (audio features, the rest folded) and GRU-2 (hidden), an odd input width, and
+    // more seed frames than a block of frames holds.
     let odd = Shape {
         input_quads: 3,
         row_quads: 4,
         folded: false,
+        seed_frames: 4,
     };
     for a in architectures() {
-        for shape in [Shape::first_layer(&a), Shape::second_layer(&a), odd] {
+        let many_seeds = Shape {
+            seed_frames: 20,
+            ..Shape::first_layer(&a)
+        };
+        for shape in [
+            Shape::first_layer(&a),
+            Shape::second_layer(&a),
+            odd,
+            many_seeds,
+        ] {
             if let Err(error) = validate(&shaders::project(shape)) {
                 panic!("projection kernel for {shape:?}: {error}");
             }
