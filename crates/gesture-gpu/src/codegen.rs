@@ -32,28 +32,3 @@ pub(crate) fn weight_quad(
     }
     format!("wp{first}[{}]", k % 2)
 }
-
-/// The subgroup variant's inner loop of the MLP kernels: for each lane `l` of `n`, weight quad
-/// `quad0 + l` of the row at `row` (see [`weight_quad`]) times lane `l`'s `v{f}`, added into
-/// `a{f}` for every frame `f` below `frames`; each lane's part in its own block at `indent`.
-pub(crate) fn broadcast_accumulate(
-    s: &mut String,
-    indent: &str,
-    row: &str,
-    quad0: usize,
-    n: usize,
-    frames: usize,
-    pairs: bool,
-) {
-    for l in 0..n {
-        let fetch = weight_quad(s, indent, row, quad0 + l, pairs);
-        let _ = writeln!(s, "{indent}{{\n{indent}    let wk = {fetch};");
-        for f in 0..frames {
-            let _ = writeln!(
-                s,
-                "{indent}    a{f} = a{f} + wk * subgroupBroadcast(v{f}, {l}u);"
-            );
-        }
-        let _ = writeln!(s, "{indent}}}");
-    }
-}

@@ -1,17 +1,20 @@
-//! The input-MLP kernel (dispatch 1 of 8), generated: a portable form, and one for devices with
-//! fixed-width subgroups whose inner loops are written out for that width (a subgroup broadcast
-//! takes its lane as a constant). The WGSL header of [`source`] explains the design; the shared
-//! prelude (`generator_common.wgsl`) is prepended like for every generator kernel.
+//! The input-MLP kernel (dispatch 1 of 8), generated for the model's widths with every loop
+//! over an MLP's inputs written out, so that the activations it reads from workgroup memory
+//! are at compile-time-constant addresses. The WGSL header of [`source`] explains the design;
+//! the shared prelude (`generator_common.wgsl`) is prepended like for every generator kernel.
 
 use std::fmt::Write;
 
 use gesture_model::manifest::Architecture;
 
-use crate::codegen::{broadcast_accumulate, lane_parameter, weight_quad};
+use crate::codegen::weight_quad;
 
 /// Frames per workgroup (each second-layer weight texel fetched feeds this many frames;
 /// 34 = 2 x 17).
 pub const FRAMES_PER_GROUP: usize = 17;
+/// Invocations per workgroup: one per unit of each MLP layer and per row of the folded terms
+/// (every layer is at most this wide; see `layout::check`).
+pub const WORKGROUP: usize = 256;
 
 const HEADER: &str = "\
 // Generator, dispatch 1 of 8: the GRU-1 input frames x0 = [audio MLP, noise MLP, seed pose],
@@ -25,64 +28,63 @@ const HEADER: &str = "\
 // + W_ih[row, seed] . seed[slot] + b_ih[row] for slots 0 .. S - 1, and the same without the
 // seed for slot S (every later frame).
 //
-// One workgroup of 256 per 17 frames of a chunk (workgroup id x: frame block, y: chunk).
-// First the hidden layers: the audio MLP's of the 17 frames and the noise MLP's (the same for
-// every frame of a chunk, so once), into workgroup memory, and the chunk's seed poses; one
-// barrier; then invocation e computes element e of the audio features for all 17 frames, each
-// weight quad of its row fetched once for all of them, or of the noise features (once); one
-// barrier; then the workgroups of the chunk share out the 6H rows of gc, 256 consecutive rows
-// at a time (a workgroup past the last row skips the part: a loop condition uniform over the
-// workgroup). Frames past the chunk's end compute on its last frame and are not stored.
+// One workgroup of 256 per 17 frames of a chunk (workgroup id x: frame block, y: chunk), in
+// four phases with a barrier between: (1) the block's audio features, the chunk's noise and
+// its seed poses are copied into workgroup memory; (2) invocation i computes unit i of the
+// audio MLP's first layer for all 17 frames and of the noise MLP's; (3) unit i of both second
+// layers (the audio one for all 17 frames, each weight quad fetched once for all of them),
+// the audio features stored to x0, the noise features kept in workgroup memory; (4) the
+// workgroups of the chunk share out the 6H rows of gc, 256 consecutive rows at a time.
+// Invocations past a layer's width compute on its last unit and store nothing; frames past
+// the chunk's end compute on its last frame and are not stored.
 //
-// Why: on software rasterisers (lavapipe) every load from memory and every texel fetch is a
-// loop over the SIMD lanes, far dearer than the multiply-adds it feeds, so each fetched weight
-// texel feeds 17 frames (blocks of 4 frames made this kernel ~1.7x slower; one frame per
-// workgroup recomputed the noise MLP 34 times and fetched every weight 34 times), and the
-// noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched once per
-// chunk here instead of once per block of frames in the projection. The lanes of a subgroup
-// read the same hidden and conditioning quads, so where the device has fixed-width subgroups
-// of S lanes (and the layer widths are multiples of S), lane l loads quad l of each run of S
-// and the others arrive by subgroupBroadcast at constant lanes: S times fewer workgroup-memory
-// loads.
+// Why: on llvmpipe a load from storage or workgroup memory at an address that is not a
+// compile-time constant, or inside a loop or a branch, is a loop over the SIMD lanes that
+// inserts each lane's value through the stack (~20 cycles per lane and component), while a
+// workgroup-memory read at a constant address outside any control flow costs about what a
+// register does. So every input value is loaded that way once (phase 1), and phases 2 to 4
+// are straight-line code: all loops over inputs and rows written out, no branch around a
+// read (only around stores), every invocation computing every layer. On an AVX2 host this
+// took the kernel from 0.99 to ~0.2 ms per chunk. Each fetched weight texel feeds 17 frames,
+// and the noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched
+// once per chunk here instead of once per block of frames in the projection.
 ";
 
 /// The widths the kernel is generated for.
 #[derive(Clone, Copy, Debug)]
 pub struct Widths {
+    pub audio_dim: usize,
+    pub noise_dim: usize,
     pub audio_hidden: usize,
     pub audio_out: usize,
     pub noise_hidden: usize,
     pub noise_out: usize,
     pub pose_dim: usize,
     pub seed_frames: usize,
+    pub gru_hidden: usize,
+    pub chunk_frames: usize,
 }
 
 impl Widths {
     /// The widths of a model.
     pub fn of(a: &Architecture) -> Self {
         Self {
+            audio_dim: a.audio_dim,
+            noise_dim: a.noise_dim,
             audio_hidden: a.audio_hidden,
             audio_out: a.audio_out,
             noise_hidden: a.noise_hidden,
             noise_out: a.noise_out,
             pose_dim: a.pose_dim,
             seed_frames: a.seed_frames,
+            gru_hidden: a.gru_hidden,
+            chunk_frames: a.chunk_frames,
         }
     }
 
-    /// Whether the subgroup variant works for these widths and a device whose subgroups are
-    /// always `subgroup_size` wide: the workgroup (256) must be whole subgroups, every subgroup
-    /// of the second layer must lie in one MLP (`audio_out`, `noise_out` multiples of S,
-    /// together at most 256) and the hidden quads must be whole runs of lanes.
-    pub fn supports_subgroup_size(&self, subgroup_size: usize) -> bool {
-        let n = subgroup_size;
-        n > 0
-            && 256usize.is_multiple_of(n)
-            && self.audio_out.is_multiple_of(n)
-            && self.noise_out.is_multiple_of(n)
-            && self.audio_out + self.noise_out <= 256
-            && (self.audio_hidden / 4).is_multiple_of(n)
-            && (self.noise_hidden / 4).is_multiple_of(n)
+    /// Floats of the staged inputs: the block's audio features, the chunk's noise.
+    fn staged_floats(&self) -> usize {
+        FRAMES_PER_GROUP * self.audio_dim + self.noise_dim
     }
 
     /// Quads of workgroup memory for the hidden layers: the audio MLP's of a block of frames,
@@ -91,101 +93,180 @@ impl Widths {
         FRAMES_PER_GROUP * self.audio_hidden / 4 + self.noise_hidden / 4
     }
 
-    /// Bytes of workgroup memory the kernel needs (at most 16 KiB on every WebGPU device), for
-    /// a device whose subgroups are `lanes` wide (1 without subgroups).
-    pub fn workgroup_bytes(&self, lanes: usize) -> usize {
-        16 * (self.hidden_quads() + self.cond_quads(lanes))
+    /// Quads of the conditioning vector in workgroup memory: the noise features, then the
+    /// seed poses of the S seed frames.
+    fn cond_quads(&self) -> usize {
+        self.noise_out / 4 + self.seed_frames * self.pose_dim / 4
     }
 
-    /// Quads of the conditioning vector in workgroup memory: the noise features, then the
-    /// seed poses of the S seed frames, rounded up to whole runs of `lanes`.
-    fn cond_quads(&self, lanes: usize) -> usize {
-        (self.noise_out / 4 + self.seed_frames * self.pose_dim / 4).next_multiple_of(lanes)
+    /// Bytes of workgroup memory the kernel needs (at most 16 KiB on every WebGPU device).
+    pub fn workgroup_bytes(&self) -> usize {
+        4 * self.staged_floats().max(1) + 16 * (self.hidden_quads() + self.cond_quads())
+    }
+
+    /// Passes over the folded rows per workgroup: a chunk's workgroups take 256 consecutive
+    /// rows each in turn.
+    fn fold_passes(&self) -> usize {
+        let blocks = self.chunk_frames.div_ceil(FRAMES_PER_GROUP).max(1);
+        (6 * self.gru_hidden).div_ceil(blocks * WORKGROUP)
     }
 }
 
-/// Second-layer dot products of one weight row (quads from the WGSL value `w_row`) with
-/// several vectors of `quads` hidden quads, vector i starting at the WGSL expression
-/// `bases[i]` (in `hidden`), into accumulators `a0`, `a1`, ... declared here; each weight quad
-/// is fetched once for all of them.
-fn dot_frames(s: &mut String, bases: &[String], quads: usize, subgroup_size: Option<usize>) {
+/// Dot products of one weight row (quads from the WGSL value `row`) with several vectors of
+/// `quads` quads of workgroup memory (`hidden`), vector f starting at quad `bases[f]`, into
+/// accumulators `{acc}0`, `{acc}1`, ... declared here; each weight quad is fetched once for
+/// all of them, and every read is at a constant address.
+fn dot_rows(s: &mut String, acc: &str, row: &str, bases: &[usize], quads: usize) {
     for f in 0..bases.len() {
-        let _ = writeln!(s, "            var a{f} = vec4<f32>(0.0);");
+        let _ = writeln!(s, "    var {acc}{f} = vec4<f32>(0.0);");
     }
     // Rows of an even number of quads start on even quads (tensors are aligned to them), so
     // their weights come in pairs, one texel each where they are packed f16.
     let pairs = quads.is_multiple_of(2);
-    match subgroup_size {
-        None => {
-            let step = if pairs { 2 } else { 1 };
+    s.push_str("    {\n");
+    for k in 0..quads {
+        let fetch = weight_quad(s, "        ", row, k, pairs);
+        let _ = writeln!(s, "        let wk{k} = {fetch};");
+        for (f, base) in bases.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "            for (var k = 0u; k < {quads}u; k = k + {step}u) {{"
+                "        {acc}{f} = {acc}{f} + wk{k} * hidden[{}u];",
+                base + k
             );
-            if pairs {
-                s.push_str("                let wp = wq2((w_row + k) / 2u);\n");
-            } else {
-                s.push_str("                let wk = wq(w_row + k);\n");
-            }
-            for (f, h) in bases.iter().enumerate() {
-                if pairs {
-                    let _ = writeln!(
-                        s,
-                        "                a{f} = a{f} + wp[0] * hidden[{h} + k] + wp[1] * hidden[{h} + k + 1u];"
-                    );
-                } else {
-                    let _ = writeln!(s, "                a{f} = a{f} + wk * hidden[{h} + k];");
-                }
-            }
-            s.push_str("            }\n");
-        }
-        Some(n) => {
-            for run in 0..quads / n {
-                s.push_str("            {\n");
-                for (f, h) in bases.iter().enumerate() {
-                    let _ = writeln!(
-                        s,
-                        "                let v{f} = hidden[{h} + {}u + lane];",
-                        run * n
-                    );
-                }
-                let indent = "                ";
-                broadcast_accumulate(s, indent, "w_row", run * n, n, bases.len(), pairs);
-                s.push_str("            }\n");
-            }
         }
     }
+    s.push_str("    }\n");
 }
 
-/// The audio MLP's second layer for all frames of the block: output `e` (row `w_row`) of
-/// every frame, stored to x0.
-fn audio_second_layer(s: &mut String, aq: usize, subgroup_size: Option<usize>) {
-    let bases: Vec<String> = (0..FRAMES_PER_GROUP)
-        .map(|f| format!("{}u", f * aq))
-        .collect();
-    dot_frames(s, &bases, aq, subgroup_size);
-    s.push_str("            let bias = w(dims.a2_b + e);\n            let one = vec4<f32>(1.0);\n");
+/// Phase 1: the copy of the block's audio features and the chunk's noise into `staged`, and
+/// of its seed poses into `cond` after the noise features.
+fn stage_inputs(s: &mut String, widths: Widths) {
+    let audio = FRAMES_PER_GROUP * widths.audio_dim;
+    let staged = widths.staged_floats();
+    let seeds = widths.seed_frames * widths.pose_dim;
+    let _ = writeln!(
+        s,
+        "    for (var e = i; e < {total}u; e = e + {WORKGROUP}u) {{
+        if (e < {audio}u) {{
+            let f = e / {audio_dim}u;
+            let frame = chunk0 + min(t0 + f, last);
+            staged[e] = inputs[dims.in_audio + frame * {audio_dim}u + e % {audio_dim}u];
+        }} else if (e < {staged}u) {{
+            staged[e] = inputs[dims.in_z + b * {noise_dim}u + e - {audio}u];
+        }} else {{
+            // Seed frame t's poses from quad {noise_quads} + t * pose_dim / 4 on.
+            let k = e - {staged}u;
+            cond[{noise_quads}u + (k >> 2u)][k & 3u] = inputs[dims.in_seed + chunk0 * {pose_dim}u + k];
+        }}
+    }}
+    workgroupBarrier();",
+        total = staged + seeds,
+        audio_dim = widths.audio_dim.max(1),
+        noise_dim = widths.noise_dim,
+        noise_quads = widths.noise_out / 4,
+        pose_dim = widths.pose_dim,
+    );
+}
+
+/// Phase 2: unit i of both first layers (scalar weights, inputs from `staged`).
+fn first_layers(s: &mut String, widths: Widths) {
+    let (ad, nd) = (widths.audio_dim, widths.noise_dim);
+    let aq = widths.audio_hidden / 4;
+    let _ = writeln!(
+        s,
+        "    let ka = min(i, {last_a}u);
+    let kn = min(i, {last_n}u);
+    let ba = w(dims.a1_b + ka);
+    let bn = w(dims.n1_b + kn);",
+        last_a = widths.audio_hidden - 1,
+        last_n = widths.noise_hidden - 1,
+    );
+    for d in 0..ad {
+        let _ = writeln!(s, "    let wa{d} = w(dims.a1_w + ka * {ad}u + {d}u);");
+    }
+    let _ = writeln!(s, "    var hn = bn;");
+    for d in 0..nd {
+        let _ = writeln!(
+            s,
+            "    hn = hn + w(dims.n1_w + kn * {nd}u + {d}u) * staged[{}u];",
+            FRAMES_PER_GROUP * ad + d
+        );
+    }
+    for f in 0..FRAMES_PER_GROUP {
+        let _ = write!(s, "    let ha{f} = leaky(ba");
+        for d in 0..ad {
+            let _ = write!(s, " + wa{d} * staged[{}u]", f * ad + d);
+        }
+        s.push_str(");\n");
+    }
+    let _ = writeln!(s, "    if (i < {}u) {{", widths.audio_hidden);
     for f in 0..FRAMES_PER_GROUP {
         let _ = writeln!(
             s,
-            "            if (t0 + {f}u < dims.frames) {{
-                x0[(chunk0 + t0 + {f}u) * dims.audio_out + e] = leaky(dot(a{f}, one) + bias);
-            }}"
+            "        hidden[{}u + (i >> 2u)][i & 3u] = ha{f};",
+            f * aq
         );
     }
+    let _ = writeln!(
+        s,
+        "    }}
+    if (i < {}u) {{
+        hidden[{}u + (i >> 2u)][i & 3u] = leaky(hn);
+    }}
+    workgroupBarrier();",
+        widths.noise_hidden,
+        FRAMES_PER_GROUP * aq
+    );
 }
 
-/// The WGSL expression for quad `k` of the conditioning vector: a workgroup-memory load, or,
-/// in the subgroup variant, a broadcast from the lane that loaded it into `c{k / n}`.
-fn cond_quad(k: usize, subgroup_size: Option<usize>) -> String {
-    match subgroup_size {
-        Some(n) => format!("subgroupBroadcast(c{}, {}u)", k / n, k % n),
-        None => format!("cond[{k}u]"),
+/// Phase 3: unit i of both second layers; the audio features to x0, the noise features into
+/// `cond`.
+fn second_layers(s: &mut String, widths: Widths) {
+    let aq = widths.audio_hidden / 4;
+    let nq = widths.noise_hidden / 4;
+    let _ = writeln!(
+        s,
+        "    let e = min(i, {}u);
+    let wa_row = dims.a2_w / 4u + e * {aq}u;",
+        widths.audio_out - 1
+    );
+    let bases: Vec<usize> = (0..FRAMES_PER_GROUP).map(|f| f * aq).collect();
+    dot_rows(s, "a", "wa_row", &bases, aq);
+    let _ = writeln!(
+        s,
+        "    let o = min(i, {}u);
+    let wn_row = dims.n2_w / 4u + o * {nq}u;",
+        widths.noise_out - 1
+    );
+    dot_rows(s, "n", "wn_row", &[FRAMES_PER_GROUP * aq], nq);
+    let _ = writeln!(
+        s,
+        "    if (i < {}u) {{
+        let bias = w(dims.a2_b + e);",
+        widths.audio_out
+    );
+    for f in 0..FRAMES_PER_GROUP {
+        let _ = writeln!(
+            s,
+            "        if (t0 + {f}u < dims.frames) {{
+            x0[(chunk0 + t0 + {f}u) * {audio_out}u + e] = leaky(dot(a{f}, one) + bias);
+        }}",
+            audio_out = widths.audio_out
+        );
     }
+    let _ = writeln!(
+        s,
+        "    }}
+    if (i < {}u) {{
+        cond[o >> 2u][o & 3u] = leaky(dot(n0, one) + w(dims.n2_b + o));
+    }}
+    workgroupBarrier();",
+        widths.noise_out
+    );
 }
 
-/// The folded part of the kernel: this workgroup's rows of gc (see the header).
-fn fold(s: &mut String, widths: Widths, subgroup_size: Option<usize>) {
+/// Phase 4: this workgroup's rows of gc (see the header).
+fn fold(s: &mut String, widths: Widths) {
     let aq = widths.audio_out / 4;
     let nq = widths.noise_out / 4;
     let pq = widths.pose_dim / 4;
@@ -195,76 +276,62 @@ fn fold(s: &mut String, widths: Widths, subgroup_size: Option<usize>) {
     // row's padding).
     let pairs_noise = aq.is_multiple_of(2) && nq.is_multiple_of(2);
     let pairs_seed = (aq + nq).is_multiple_of(2);
-    let _ = writeln!(
-        s,
-        "    workgroupBarrier();
-    let rows = 6u * dims.hidden;
+    s.push_str(
+        "    let rows = 6u * dims.hidden;
     let blocks = (dims.frames + FRAMES_PER_GROUP - 1u) / FRAMES_PER_GROUP;
-    for (var first = wid.x * 256u; first < rows; first = first + blocks * 256u) {{
-        let r = first + i;
-        let row = min(r, rows - 1u);
-        let w_noise = layer.w_ih / 4u + row * layer.w_ih_row_quads + {aq}u;
-        let w_seed = w_noise + {nq}u;"
+",
     );
-    if let Some(n) = subgroup_size {
-        for m in 0..widths.cond_quads(n) / n {
-            let _ = writeln!(s, "        let c{m} = cond[lane + {}u];", m * n);
-        }
-    }
-    s.push_str("        var an = vec4<f32>(0.0);\n        {\n");
-    for k in 0..nq {
-        let fetch = weight_quad(s, "            ", "w_noise", k, pairs_noise);
+    for pass in 0..widths.fold_passes() {
         let _ = writeln!(
             s,
-            "            an = an + {fetch} * {};",
-            cond_quad(k, subgroup_size)
+            "    {{
+        let r = (wid.x + {pass}u * blocks) * {WORKGROUP}u + i;
+        let row = min(r, rows - 1u);
+        let w_noise = layer.w_ih / 4u + row * layer.w_ih_row_quads + {aq}u;
+        let w_seed = w_noise + {nq}u;
+        var an = vec4<f32>(0.0);"
         );
-    }
-    s.push_str("        }\n");
-    for t in 0..seeds {
-        let _ = writeln!(s, "        var as{t} = vec4<f32>(0.0);");
-    }
-    s.push_str("        {\n");
-    for k in 0..pq {
-        let fetch = weight_quad(s, "            ", "w_seed", k, pairs_seed);
-        let _ = writeln!(s, "            let ws{k} = {fetch};");
-        for t in 0..seeds {
-            let _ = writeln!(
-                s,
-                "            as{t} = as{t} + ws{k} * {};",
-                cond_quad(nq + t * pq + k, subgroup_size)
-            );
+        for k in 0..nq {
+            let fetch = weight_quad(s, "        ", "w_noise", k, pairs_noise);
+            let _ = writeln!(s, "        an = an + {fetch} * cond[{k}u];");
         }
-    }
-    let _ = writeln!(
-        s,
-        "        }}
-        let one = vec4<f32>(1.0);
+        for t in 0..seeds {
+            let _ = writeln!(s, "        var as{t} = vec4<f32>(0.0);");
+        }
+        s.push_str("        {\n");
+        for k in 0..pq {
+            let fetch = weight_quad(s, "            ", "w_seed", k, pairs_seed);
+            let _ = writeln!(s, "            let ws{k} = {fetch};");
+            for t in 0..seeds {
+                let _ = writeln!(
+                    s,
+                    "            as{t} = as{t} + ws{k} * cond[{}u];",
+                    nq + t * pq + k
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "        }}
         let c = dot(an, one) + w(layer.b_ih + row);
         let base = wid.y * {slots}u * rows + row;
         if (r < rows) {{
             gc[base + {seeds}u * rows] = c;",
-        slots = seeds + 1
-    );
-    for t in 0..seeds {
-        let _ = writeln!(
-            s,
-            "            gc[base + {t}u * rows] = c + dot(as{t}, one);"
+            slots = seeds + 1
         );
+        for t in 0..seeds {
+            let _ = writeln!(
+                s,
+                "            gc[base + {t}u * rows] = c + dot(as{t}, one);"
+            );
+        }
+        s.push_str("        }\n    }\n");
     }
-    s.push_str("        }\n    }\n");
 }
 
-/// The kernel's WGSL (without the prelude); the subgroup variant with `subgroup_size` where
-/// [`Widths::supports_subgroup_size`] allows it.
-pub fn source(widths: Widths, subgroup_size: Option<usize>) -> String {
-    let subgroup_size = subgroup_size.filter(|&n| widths.supports_subgroup_size(n));
-    let lane = lane_parameter(subgroup_size);
-    let aq = widths.audio_hidden / 4;
-    let nq = widths.noise_hidden / 4;
-    let noise_quads = widths.noise_out / 4;
-    let cond_quads = widths.cond_quads(subgroup_size.unwrap_or(1));
-    let hidden_quads = widths.hidden_quads();
+/// The kernel's WGSL (without the prelude) for `widths` (every layer at most [`WORKGROUP`]
+/// wide, and the chunk's frames those of `widths`).
+pub fn source(widths: Widths) -> String {
     let mut s = String::from(HEADER);
     // Writing into a String cannot fail.
     let _ = write!(
@@ -277,6 +344,8 @@ pub fn source(widths: Widths, subgroup_size: Option<usize>) -> String {
 
 const FRAMES_PER_GROUP: u32 = {FRAMES_PER_GROUP}u;
 
+// The block's audio features (frame f's at f * audio_dim), then the chunk's noise.
+var<workgroup> staged: array<f32, {staged}>;
 // Hidden layers: the audio MLP's of frame f in quads f * {aq} .., the noise MLP's after them.
 var<workgroup> hidden: array<vec4<f32>, {hidden_quads}>;
 // The noise features (quads 0 .. {noise_quads}), then the seed poses of the seed frames.
@@ -286,68 +355,25 @@ fn leaky(x: f32) -> f32 {{
     return select(0.2 * x, x, x >= 0.0);
 }}
 
-// Hidden unit k of an MLP's first layer on inputs[x_off .. x_off + d_in].
-fn first_layer(k: u32, x_off: u32, d_in: u32, w1: u32, b1: u32) -> f32 {{
-    var acc = w(b1 + k);
-    for (var f = 0u; f < d_in; f = f + 1u) {{
-        acc = acc + w(w1 + k * d_in + f) * inputs[x_off + f];
-    }}
-    return leaky(acc);
-}}
-
-@compute @workgroup_size(256)
-fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>{lane}) {{
+@compute @workgroup_size({WORKGROUP})
+fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {{
     let i = lid.x;
     let b = wid.y;
     let t0 = wid.x * FRAMES_PER_GROUP;
     let last = dims.frames - 1u;
     let chunk0 = b * dims.frames;
-    let audio_units = FRAMES_PER_GROUP * dims.audio_hidden;
-    let noise_quad0 = FRAMES_PER_GROUP * {aq}u;
-    let seed_values = dims.seed_frames * dims.pose_dim;
-    for (var u = i; u < audio_units + dims.noise_hidden + seed_values; u = u + 256u) {{
-        if (u < audio_units) {{
-            let f = u / dims.audio_hidden;
-            let k = u % dims.audio_hidden;
-            let frame = chunk0 + min(t0 + f, last);
-            let v = first_layer(k, dims.in_audio + frame * dims.audio_dim, dims.audio_dim, dims.a1_w, dims.a1_b);
-            hidden[f * {aq}u + (k >> 2u)][k & 3u] = v;
-        }} else if (u < audio_units + dims.noise_hidden) {{
-            let k = u - audio_units;
-            let v = first_layer(k, dims.in_z + b * dims.noise_dim, dims.noise_dim, dims.n1_w, dims.n1_b);
-            hidden[noise_quad0 + (k >> 2u)][k & 3u] = v;
-        }} else {{
-            // Seed frame t's poses from quad {noise_quads} + t * pose_dim / 4 on.
-            let k = u - audio_units - dims.noise_hidden;
-            let q = {noise_quads}u + (k >> 2u);
-            cond[q][k & 3u] = inputs[dims.in_seed + chunk0 * dims.pose_dim + k];
-        }}
-    }}
-    for (var q = {noise_quads}u + seed_values / 4u + i; q < {cond_quads}u; q = q + 256u) {{
-        cond[q] = vec4<f32>(0.0); // the lanes' padding
-    }}
-    workgroupBarrier();
-    for (var e = i; e < dims.audio_out + dims.noise_out; e = e + 256u) {{
-        if (e < dims.audio_out) {{
-            let w_row = dims.a2_w / 4u + e * {aq}u;
-"
-    );
-    audio_second_layer(&mut s, aq, subgroup_size);
-    let _ = write!(
-        s,
-        "        }} else {{
-            let o = e - dims.audio_out;
-            let w_row = dims.n2_w / 4u + o * {nq}u;
-"
-    );
-    dot_frames(&mut s, &["noise_quad0".to_string()], nq, subgroup_size);
-    s.push_str(
-        "            cond[o >> 2u][o & 3u] = leaky(dot(a0, vec4<f32>(1.0)) + w(dims.n2_b + o));
-        }
-    }
+    let one = vec4<f32>(1.0);
 ",
+        staged = widths.staged_floats().max(1),
+        aq = widths.audio_hidden / 4,
+        hidden_quads = widths.hidden_quads(),
+        noise_quads = widths.noise_out / 4,
+        cond_quads = widths.cond_quads(),
     );
-    fold(&mut s, widths, subgroup_size);
+    stage_inputs(&mut s, widths);
+    first_layers(&mut s, widths);
+    second_layers(&mut s, widths);
+    fold(&mut s, widths);
     s.push_str("}\n");
     s
 }

@@ -256,9 +256,22 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
             "layers wider than {MAX_HIDDEN}"
         )));
     }
-    // The input MLPs keep a block of frames' hidden layers in workgroup memory (src/input.rs);
-    // with the widest subgroups the kernel is generated for (64 lanes pad the most).
-    let input_bytes = crate::input::Widths::of(a).workgroup_bytes(64);
+    // The input kernel gives each unit of the input MLPs' layers an invocation (src/input.rs).
+    for (name, width) in [
+        ("audio_hidden", a.audio_hidden),
+        ("audio_out", a.audio_out),
+        ("noise_hidden", a.noise_hidden),
+        ("noise_out", a.noise_out),
+    ] {
+        if width > crate::input::WORKGROUP {
+            return Err(GpuError::Unsupported(format!(
+                "{name} {width} (at most {})",
+                crate::input::WORKGROUP
+            )));
+        }
+    }
+    // It keeps a block of frames' hidden layers in workgroup memory.
+    let input_bytes = crate::input::Widths::of(a).workgroup_bytes();
     if input_bytes > 16384 {
         return Err(GpuError::Unsupported(format!(
             "audio_hidden {} and noise_hidden {} need {input_bytes} bytes of workgroup memory \

@@ -93,9 +93,9 @@ pub mod shaders {
     }
 
     /// The input-MLP kernel for these layer widths, prelude included: generated, not a file
-    /// (see [`crate::input`]); `subgroup_size` as for [`recurrent`].
-    pub fn input(widths: crate::input::Widths, subgroup_size: Option<usize>) -> String {
-        format!("{COMMON}{}", crate::input::source(widths, subgroup_size))
+    /// (see [`crate::input`]).
+    pub fn input(widths: crate::input::Widths) -> String {
+        format!("{COMMON}{}", crate::input::source(widths))
     }
 
     /// The output-MLP kernel for GRU width `hidden` and hidden-layer width `out_hidden`,
@@ -465,11 +465,8 @@ impl GpuGenerator {
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
         let output_pipeline = streaming("generator_output", &shaders::output(h, a.out_hidden));
         let widths = input::Widths::of(a);
-        let input_pipeline =
-            streaming("generator_input", &shaders::input(widths, device_subgroups));
-        let subgroup_size = device_subgroups.filter(|&n| {
-            recurrent::supports_subgroup_size(h, n) || widths.supports_subgroup_size(n)
-        });
+        let input_pipeline = streaming("generator_input", &shaders::input(widths));
+        let subgroup_size = device_subgroups.filter(|&n| recurrent::supports_subgroup_size(h, n));
         let norm_pipeline = pipeline("layer_norm", &shaders::layer_norm(t, h));
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);
 

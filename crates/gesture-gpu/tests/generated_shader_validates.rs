@@ -149,19 +149,13 @@ fn output_kernel_validates_for_tiny_and_default_widths() {
 }
 
 #[test]
-fn input_kernel_validates_portable_and_with_subgroups() {
-    let [tiny, default] = architectures().map(|a| Widths::of(&a));
-    for widths in [tiny, default] {
-        if let Err(error) = validate(&shaders::input(widths, None)) {
+fn input_kernel_validates_for_tiny_and_default_widths() {
+    for a in architectures() {
+        let widths = Widths::of(&a);
+        if let Err(error) = validate(&shaders::input(widths)) {
             panic!("input kernel for {widths:?}: {error}");
         }
     }
-    for n in [4, 8, 16] {
-        let what = format!("subgroups of {n}");
-        check_subgroup_variant("input", shaders::input(default, Some(n)), &what);
-    }
-    // Widths the subgroups do not divide get the portable kernel.
-    assert!(!shaders::input(tiny, Some(8)).contains("subgroup_invocation_id"));
 }
 
 #[test]
@@ -182,7 +176,7 @@ fn every_kernel_validates_with_packed_f16_weights() {
     ));
     sources.push(("recurrent".into(), shaders::recurrent(256, None)));
     sources.push(("layer norm".into(), shaders::layer_norm(34, 256)));
-    sources.push(("input".into(), shaders::input(Widths::of(&default), None)));
+    sources.push(("input".into(), shaders::input(Widths::of(&default))));
     sources.push((
         "output".into(),
         shaders::output(default.gru_hidden, default.out_hidden),
@@ -227,8 +221,7 @@ fn every_kernel_fits_webgpus_default_workgroup_memory() {
                 "layer norm",
                 shaders::layer_norm(a.chunk_frames, a.gru_hidden),
             ),
-            ("input", shaders::input(Widths::of(&a), None)),
-            ("input (subgroups)", shaders::input(Widths::of(&a), Some(8))),
+            ("input", shaders::input(Widths::of(&a))),
             ("output", shaders::output(a.gru_hidden, a.out_hidden)),
         ];
         sources.extend(
