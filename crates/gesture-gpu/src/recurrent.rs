@@ -23,6 +23,8 @@ const HEADER: &str = "\
 // Why it is written out (no loop over k): the invocation's 3 * U * Q weight quads are loaded
 // once into named values and reused by every step (on lavapipe they live in registers and the
 // stack, read with plain vector loads; an indexed private array would be a per-lane gather).
+// The multiply-adds run unit by unit (the state quads, already gathered, in the inner order),
+// so each unit's three accumulators stay in registers instead of spilling at every step.
 // On lavapipe every load from workgroup or storage memory inside the step loop is a loop over
 // the SIMD lanes that inserts each lane's value through the stack (~20 cycles per lane and
 // component), and a barrier suspends and resumes every subgroup of the workgroup; both scale
@@ -149,8 +151,18 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
             None => format!("h_shared[read + {k}u]"),
         };
         line(format!("        let hq{k} = {read};"));
-        for u in 0..units {
-            line(format!("        acc_r{u} = acc_r{u} + wr{u}_{k} * hq{k};\n        acc_z{u} = acc_z{u} + wz{u}_{k} * hq{k};\n        acc_n{u} = acc_n{u} + wn{u}_{k} * hq{k};"));
+    }
+    // Unit by unit, the state quads in order, the three gates together: each accumulator
+    // stays in registers across its unit's run (with the quads outermost, all 3U spilled and
+    // were reloaded and stored at every multiply-add; this order took the kernel from 1.97 to
+    // ~1.55 ms per chunk on an AVX2 host).
+    for u in 0..units {
+        for k in 0..q {
+            for gate in ["r", "z", "n"] {
+                line(format!(
+                    "        acc_{gate}{u} = acc_{gate}{u} + w{gate}{u}_{k} * hq{k};"
+                ));
+            }
         }
     }
     // g holds 6H floats per frame: forward r, z, n, then reverse r, z, n; quads of 4 units.

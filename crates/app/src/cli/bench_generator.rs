@@ -50,6 +50,14 @@ pub struct BenchGeneratorArgs {
     /// in one pass minus one, so the submission around it cancels out.
     #[arg(long)]
     pub stages: bool,
+    /// Instead of benchmarking, run GPU kernel N (1-8, in the order `--stages` prints them)
+    /// back to back at B=1 for --profile-s seconds and print its mean time: a steady load for
+    /// a sampling profiler (`perf record -p PID`; see DEVELOPERS.md).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=8))]
+    pub profile_stage: Option<u8>,
+    /// Seconds of --profile-stage.
+    #[arg(long, default_value_t = 10.0)]
+    pub profile_s: f64,
 }
 
 /// Timed repetitions of each whole-file measurement (the median is printed).
@@ -133,6 +141,12 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from(BUNDLED_MANIFEST));
     let batch = args.batch;
     let one = inputs(&model, 1);
+    if let Some(n) = args.profile_stage {
+        if !(args.profile_s.is_finite() && args.profile_s > 0.0) {
+            bail!("--profile-s must be a positive number of seconds");
+        }
+        return profile_stage(&model, &one, usize::from(n) - 1, args.profile_s);
+    }
     let many = inputs(&model, batch);
     println!(
         "generator: {} parameters, chunk {} frames; B = {batch} for throughput; median of {} \
@@ -339,6 +353,40 @@ fn load_average() -> Option<String> {
 /// Dispatches each kernel runs back to back in the per-kernel timings.
 const STAGE_REPEATS: usize = 21;
 
+/// The generator's dispatches, in order.
+const STAGE_NAMES: [&str; 8] = [
+    "input MLPs",
+    "GRU-1 projection",
+    "GRU-1 recurrence",
+    "LayerNorm 1",
+    "GRU-2 projection",
+    "GRU-2 recurrence",
+    "LayerNorm 2",
+    "output MLP",
+];
+
+/// `--profile-stage`: dispatch `stage` (0-based) back to back at B=1 for `seconds`, printing
+/// its mean time per dispatch.
+fn profile_stage(model: &Model, one: &[ChunkInput], stage: usize, seconds: f64) -> Result<()> {
+    let d = headless_device(false)?;
+    let mut gpu = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
+    warm_up(|| Ok(gpu.run_stage_repeated(one, stage, 1)?))?;
+    let name = STAGE_NAMES[stage];
+    println!(
+        "running the {name} kernel (process {}) back to back for {seconds} s",
+        std::process::id()
+    );
+    let start = Instant::now();
+    let mut dispatches = 0usize;
+    while start.elapsed().as_secs_f64() < seconds {
+        gpu.run_stage_repeated(one, stage, STAGE_REPEATS)?;
+        dispatches += STAGE_REPEATS;
+    }
+    let ms = start.elapsed().as_secs_f64() * 1e3 / dispatches as f64;
+    println!("{name}: {ms:.3} ms per dispatch (B=1, {dispatches} dispatches)");
+    Ok(())
+}
+
 /// Time of each dispatch alone: the kernel submitted [`STAGE_REPEATS`] times in one pass
 /// against once, so the submission and wait around it cancel out.
 fn stage_times(
@@ -348,19 +396,9 @@ fn stage_times(
     many: &[ChunkInput],
     repeats: usize,
 ) -> Result<()> {
-    const NAMES: [&str; 8] = [
-        "input MLPs",
-        "GRU-1 projection",
-        "GRU-1 recurrence",
-        "LayerNorm 1",
-        "GRU-2 projection",
-        "GRU-2 recurrence",
-        "LayerNorm 2",
-        "output MLP",
-    ];
     println!("  per dispatch ({STAGE_REPEATS} back to back in one pass, minus one):");
     let mut total = [0.0f64; 2];
-    for (k, name) in NAMES.iter().enumerate() {
+    for (k, name) in STAGE_NAMES.iter().enumerate() {
         let mut per_dispatch = [0.0f64; 2];
         for (slot, (gpu, batch)) in [(&mut *gpu1, one), (&mut *gpu_b, many)]
             .into_iter()
