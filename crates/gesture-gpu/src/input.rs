@@ -45,7 +45,7 @@ const HEADER: &str = "\
 // register does. So every input value is loaded that way once (phase 1), and phases 2 to 4
 // are straight-line code: all loops over inputs and rows written out, no branch around a
 // read (only around stores), every invocation computing every layer. On an AVX2 host this
-// took the kernel from 0.99 to ~0.2 ms per chunk. Each fetched weight texel feeds 17 frames,
+// took the kernel from 0.99 to 0.3 ms per chunk. Each fetched weight texel feeds 17 frames,
 // and the noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched
 // once per chunk here instead of once per block of frames in the projection.
 ";

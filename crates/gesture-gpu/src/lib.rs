@@ -18,20 +18,23 @@
 //! 8. the output MLP ([`output`], generated).
 //!
 //! Why this shape: on software rasterisers (lavapipe, SwiftShader) a dispatch costs ~100 us, a
-//! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) every load from
+//! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) a load from
 //! storage or workgroup memory is a loop over the SIMD lanes that costs more than the
-//! multiply-adds it feeds. So the weights are a texture (texel fetches are the cheapest
-//! gathers there; packed two quads of f16 per texel where every weight is exactly an f16, as in
-//! the bundled model, so the kernels that stream weights fetch each texel once for two quads),
-//! the projection computes 4-row x 17-frame register blocks with its input frames in workgroup
-//! memory read at constant addresses (the kernel is generated with its loop written out), the
-//! input and output MLPs work on 17 and 9 frames per workgroup, the recurrence is generated
-//! with its dot products written out so each invocation's weights (two hidden units) stay in
-//! named values for all 34 steps, and barriers are used only where the data dependence
-//! demands (the recurrence: 1 per step; the LayerNorm reduction). Where the device has
-//! subgroup operations with one fixed width (lavapipe), the recurrence and the input and output
-//! MLPs share vectors among lanes with subgroup broadcasts instead of a memory read per quad
-//! and lane (see [`recurrent`]); [`headless_device`] asks for the feature.
+//! multiply-adds it feeds, unless it reads workgroup memory at a constant address outside any
+//! loop or branch (then it costs about what a register does; DEVELOPERS.md has the
+//! measurements). So the weights are a texture (texel fetches are the cheapest gathers there;
+//! packed two quads of f16 per texel where every weight is exactly an f16, as in the bundled
+//! model, so the kernels that stream weights fetch each texel once for two quads); the
+//! projection and the input and output MLPs copy their inputs into workgroup memory once and
+//! read them at constant addresses from loops written out at generation, the projection in
+//! 4-row x 17-frame register blocks, the MLPs 17 frames per workgroup; the recurrence is
+//! generated with its dot products written out so each invocation's weights (4 or 8
+//! consecutive hidden units) stay in named values for all 34 steps; and barriers are used only
+//! where the data dependence demands (the recurrence: 1 per step; the MLPs' and projection's
+//! staging; the LayerNorm reduction). Where the device has subgroup operations with one fixed
+//! width (lavapipe), the recurrence shares the state among lanes with subgroup broadcasts
+//! instead of a memory read per quad and lane (see [`recurrent`]); [`headless_device`] asks
+//! for the feature.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
 //!
