@@ -32,3 +32,97 @@ pub(crate) fn weight_quad(
     }
     format!("wp{first}[{}]", k % 2)
 }
+
+/// How a generated kernel's loops over its inputs are emitted.
+///
+/// Written out, every read of workgroup memory is at a compile-time-constant address in
+/// straight-line code, which is what makes the kernels fast on llvmpipe (see DEVELOPERS.md).
+/// Compact, they are WGSL loops: the code is a fraction of the size, which is what the browser
+/// needs (SwiftShader compiles every pipeline when the page starts; the written-out kernels
+/// took ~30 s there, the compact ones a few) and what real GPUs' compilers expect.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Form {
+    WrittenOut,
+    Compact,
+}
+
+impl Form {
+    /// Written out where the device has subgroups of one fixed width (lavapipe, natively;
+    /// the measurements behind the written-out kernels come from there), compact elsewhere
+    /// (the browser's devices, which are not asked for subgroups).
+    pub fn for_subgroups(subgroup_size: Option<usize>) -> Self {
+        if subgroup_size.is_some() {
+            Form::WrittenOut
+        } else {
+            Form::Compact
+        }
+    }
+}
+
+/// One accumulation of a [`dot_loop`]: `{acc} += W[row, quad] . {array}[{base} + quad]`.
+pub(crate) struct Term<'a> {
+    pub acc: String,
+    pub array: &'a str,
+    pub base: String,
+}
+
+/// The compact form of a dot product over `quads` weight quads of the row at quad `row` (a
+/// WGSL expression, an even quad where `pairs`) with vectors in workgroup memory: a WGSL loop,
+/// the weights fetched two quads at a time (one texel where they are packed f16) where
+/// `pairs`, each fetch feeding every term.
+pub(crate) fn dot_loop(
+    s: &mut String,
+    indent: &str,
+    row: &str,
+    quads: usize,
+    pairs: bool,
+    terms: &[Term],
+) {
+    let whole = if pairs { quads - quads % 2 } else { quads };
+    let step = if pairs { 2 } else { 1 };
+    if whole > 0 {
+        let _ = writeln!(
+            s,
+            "{indent}for (var k = 0u; k < {whole}u; k = k + {step}u) {{"
+        );
+        if pairs {
+            let _ = writeln!(s, "{indent}    let wp = wq2(({row} + k) / 2u);");
+        } else {
+            let _ = writeln!(s, "{indent}    let wk = wq({row} + k);");
+        }
+        for t in terms {
+            if pairs {
+                let _ = writeln!(
+                    s,
+                    "{indent}    {acc} = {acc} + wp[0] * {a}[{b} + k] + wp[1] * {a}[{b} + k + 1u];",
+                    acc = t.acc,
+                    a = t.array,
+                    b = t.base
+                );
+            } else {
+                let _ = writeln!(
+                    s,
+                    "{indent}    {acc} = {acc} + wk * {a}[{b} + k];",
+                    acc = t.acc,
+                    a = t.array,
+                    b = t.base
+                );
+            }
+        }
+        let _ = writeln!(s, "{indent}}}");
+    }
+    // An odd last quad of a paired row: its pair's second quad is the row's padding.
+    if whole < quads {
+        let _ = writeln!(s, "{indent}{{\n{indent}    let wk = wq({row} + {whole}u);");
+        for t in terms {
+            let _ = writeln!(
+                s,
+                "{indent}    {acc} = {acc} + wk * {a}[{b} + {whole}u];",
+                acc = t.acc,
+                a = t.array,
+                b = t.base
+            );
+        }
+        let _ = writeln!(s, "{indent}}}");
+    }
+}

@@ -7,7 +7,7 @@ use std::fmt::Write;
 
 use gesture_model::manifest::Architecture;
 
-use crate::codegen::weight_quad;
+use crate::codegen::{dot_loop, weight_quad, Form, Term};
 
 /// Frames per workgroup (each second-layer weight texel fetched feeds this many frames;
 /// 34 = 2 x 17).
@@ -48,6 +48,10 @@ const HEADER: &str = "\
 // took the kernel from 0.99 to 0.3 ms per chunk. Each fetched weight texel feeds 17 frames,
 // and the noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched
 // once per chunk here instead of once per block of frames in the projection.
+//
+// Compact form (devices without fixed-width subgroups: the browser): the same phases, the
+// loops over the inputs kept as WGSL loops (SwiftShader compiles it in ~1 s at page start,
+// the written-out form in ~3 s).
 ";
 
 /// The widths the kernel is generated for.
@@ -116,13 +120,26 @@ impl Widths {
 /// `quads` quads of workgroup memory (`hidden`), vector f starting at quad `bases[f]`, into
 /// accumulators `{acc}0`, `{acc}1`, ... declared here; each weight quad is fetched once for
 /// all of them, and every read is at a constant address.
-fn dot_rows(s: &mut String, acc: &str, row: &str, bases: &[usize], quads: usize) {
+fn dot_rows(s: &mut String, acc: &str, row: &str, bases: &[usize], quads: usize, form: Form) {
     for f in 0..bases.len() {
         let _ = writeln!(s, "    var {acc}{f} = vec4<f32>(0.0);");
     }
     // Rows of an even number of quads start on even quads (tensors are aligned to them), so
     // their weights come in pairs, one texel each where they are packed f16.
     let pairs = quads.is_multiple_of(2);
+    if form == Form::Compact {
+        let terms: Vec<Term> = bases
+            .iter()
+            .enumerate()
+            .map(|(f, base)| Term {
+                acc: format!("{acc}{f}"),
+                array: "hidden",
+                base: format!("{base}u"),
+            })
+            .collect();
+        dot_loop(s, "    ", row, quads, pairs, &terms);
+        return;
+    }
     s.push_str("    {\n");
     for k in 0..quads {
         let fetch = weight_quad(s, "        ", row, k, pairs);
@@ -169,7 +186,7 @@ fn stage_inputs(s: &mut String, widths: Widths) {
 }
 
 /// Phase 2: unit i of both first layers (scalar weights, inputs from `staged`).
-fn first_layers(s: &mut String, widths: Widths) {
+fn first_layers(s: &mut String, widths: Widths, form: Form) {
     let (ad, nd) = (widths.audio_dim, widths.noise_dim);
     let aq = widths.audio_hidden / 4;
     let _ = writeln!(
@@ -185,12 +202,25 @@ fn first_layers(s: &mut String, widths: Widths) {
         let _ = writeln!(s, "    let wa{d} = w(dims.a1_w + ka * {ad}u + {d}u);");
     }
     let _ = writeln!(s, "    var hn = bn;");
-    for d in 0..nd {
-        let _ = writeln!(
-            s,
-            "    hn = hn + w(dims.n1_w + kn * {nd}u + {d}u) * staged[{}u];",
-            FRAMES_PER_GROUP * ad + d
-        );
+    match form {
+        Form::Compact => {
+            let _ = writeln!(
+                s,
+                "    for (var d = 0u; d < {nd}u; d = d + 1u) {{
+        hn = hn + w(dims.n1_w + kn * {nd}u + d) * staged[{}u + d];
+    }}",
+                FRAMES_PER_GROUP * ad
+            );
+        }
+        Form::WrittenOut => {
+            for d in 0..nd {
+                let _ = writeln!(
+                    s,
+                    "    hn = hn + w(dims.n1_w + kn * {nd}u + {d}u) * staged[{}u];",
+                    FRAMES_PER_GROUP * ad + d
+                );
+            }
+        }
     }
     for f in 0..FRAMES_PER_GROUP {
         let _ = write!(s, "    let ha{f} = leaky(ba");
@@ -221,7 +251,7 @@ fn first_layers(s: &mut String, widths: Widths) {
 
 /// Phase 3: unit i of both second layers; the audio features to x0, the noise features into
 /// `cond`.
-fn second_layers(s: &mut String, widths: Widths) {
+fn second_layers(s: &mut String, widths: Widths, form: Form) {
     let aq = widths.audio_hidden / 4;
     let nq = widths.noise_hidden / 4;
     let _ = writeln!(
@@ -231,14 +261,14 @@ fn second_layers(s: &mut String, widths: Widths) {
         widths.audio_out - 1
     );
     let bases: Vec<usize> = (0..FRAMES_PER_GROUP).map(|f| f * aq).collect();
-    dot_rows(s, "a", "wa_row", &bases, aq);
+    dot_rows(s, "a", "wa_row", &bases, aq, form);
     let _ = writeln!(
         s,
         "    let o = min(i, {}u);
     let wn_row = dims.n2_w / 4u + o * {nq}u;",
         widths.noise_out - 1
     );
-    dot_rows(s, "n", "wn_row", &[FRAMES_PER_GROUP * aq], nq);
+    dot_rows(s, "n", "wn_row", &[FRAMES_PER_GROUP * aq], nq, form);
     let _ = writeln!(
         s,
         "    if (i < {}u) {{
@@ -266,7 +296,7 @@ fn second_layers(s: &mut String, widths: Widths) {
 }
 
 /// Phase 4: this workgroup's rows of gc (see the header).
-fn fold(s: &mut String, widths: Widths) {
+fn fold(s: &mut String, widths: Widths, form: Form) {
     let aq = widths.audio_out / 4;
     let nq = widths.noise_out / 4;
     let pq = widths.pose_dim / 4;
@@ -281,33 +311,67 @@ fn fold(s: &mut String, widths: Widths) {
     let blocks = (dims.frames + FRAMES_PER_GROUP - 1u) / FRAMES_PER_GROUP;
 ",
     );
-    for pass in 0..widths.fold_passes() {
+    let compact = form == Form::Compact;
+    let passes = if compact { 1 } else { widths.fold_passes() };
+    if compact {
+        let _ = writeln!(
+            s,
+            "    for (var turn = 0u; turn < {}u; turn = turn + 1u) {{",
+            widths.fold_passes()
+        );
+    }
+    for pass in 0..passes {
+        let pass = if compact {
+            "turn".to_string()
+        } else {
+            format!("{pass}u")
+        };
         let _ = writeln!(
             s,
             "    {{
-        let r = (wid.x + {pass}u * blocks) * {WORKGROUP}u + i;
+        let r = (wid.x + {pass} * blocks) * {WORKGROUP}u + i;
         let row = min(r, rows - 1u);
         let w_noise = layer.w_ih / 4u + row * layer.w_ih_row_quads + {aq}u;
         let w_seed = w_noise + {nq}u;
         var an = vec4<f32>(0.0);"
         );
-        for k in 0..nq {
-            let fetch = weight_quad(s, "        ", "w_noise", k, pairs_noise);
-            let _ = writeln!(s, "        an = an + {fetch} * cond[{k}u];");
+        if compact {
+            let noise = [Term {
+                acc: "an".into(),
+                array: "cond",
+                base: "0u".into(),
+            }];
+            dot_loop(s, "        ", "w_noise", nq, pairs_noise, &noise);
+        } else {
+            for k in 0..nq {
+                let fetch = weight_quad(s, "        ", "w_noise", k, pairs_noise);
+                let _ = writeln!(s, "        an = an + {fetch} * cond[{k}u];");
+            }
         }
         for t in 0..seeds {
             let _ = writeln!(s, "        var as{t} = vec4<f32>(0.0);");
         }
         s.push_str("        {\n");
-        for k in 0..pq {
-            let fetch = weight_quad(s, "            ", "w_seed", k, pairs_seed);
-            let _ = writeln!(s, "            let ws{k} = {fetch};");
-            for t in 0..seeds {
-                let _ = writeln!(
-                    s,
-                    "            as{t} = as{t} + ws{k} * cond[{}u];",
-                    nq + t * pq + k
-                );
+        if compact {
+            let terms: Vec<Term> = (0..seeds)
+                .map(|t| Term {
+                    acc: format!("as{t}"),
+                    array: "cond",
+                    base: format!("{}u", nq + t * pq),
+                })
+                .collect();
+            dot_loop(s, "            ", "w_seed", pq, pairs_seed, &terms);
+        } else {
+            for k in 0..pq {
+                let fetch = weight_quad(s, "            ", "w_seed", k, pairs_seed);
+                let _ = writeln!(s, "            let ws{k} = {fetch};");
+                for t in 0..seeds {
+                    let _ = writeln!(
+                        s,
+                        "            as{t} = as{t} + ws{k} * cond[{}u];",
+                        nq + t * pq + k
+                    );
+                }
             }
         }
         let _ = writeln!(
@@ -327,11 +391,14 @@ fn fold(s: &mut String, widths: Widths) {
         }
         s.push_str("        }\n    }\n");
     }
+    if compact {
+        s.push_str("    }\n");
+    }
 }
 
 /// The kernel's WGSL (without the prelude) for `widths` (every layer at most [`WORKGROUP`]
-/// wide, and the chunk's frames those of `widths`).
-pub fn source(widths: Widths) -> String {
+/// wide, and the chunk's frames those of `widths`), its loops in `form`.
+pub fn source(widths: Widths, form: Form) -> String {
     let mut s = String::from(HEADER);
     // Writing into a String cannot fail.
     let _ = write!(
@@ -371,9 +438,9 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         cond_quads = widths.cond_quads(),
     );
     stage_inputs(&mut s, widths);
-    first_layers(&mut s, widths);
-    second_layers(&mut s, widths);
-    fold(&mut s, widths);
+    first_layers(&mut s, widths, form);
+    second_layers(&mut s, widths, form);
+    fold(&mut s, widths, form);
     s.push_str("}\n");
     s
 }

@@ -62,6 +62,7 @@ use gesture_model::weights::GeneratorWeights;
 use gesture_model::{ChunkGenerator, ChunkInput, ModelError, SequenceChunk};
 use wgpu::util::DeviceExt;
 
+pub use codegen::Form;
 pub use device::{headless_device, headless_device_with, HeadlessDevice};
 pub use error::GpuError;
 use layout::{input_layout, pack, Dims, InputLayout, WeightFormat};
@@ -90,21 +91,24 @@ pub mod shaders {
     pub const COMMON: &str = include_str!("../../../shaders/generator_common.wgsl");
 
     /// The GRU input-projection kernel for `shape`, prelude included: generated, not a file
-    /// (see [`crate::project`]).
-    pub fn project(shape: crate::project::Shape) -> String {
-        format!("{COMMON}{}", crate::project::source(shape))
+    /// (see [`crate::project`]), its loop in `form`.
+    pub fn project(shape: crate::project::Shape, form: crate::Form) -> String {
+        format!("{COMMON}{}", crate::project::source(shape, form))
     }
 
     /// The input-MLP kernel for these layer widths, prelude included: generated, not a file
-    /// (see [`crate::input`]).
-    pub fn input(widths: crate::input::Widths) -> String {
-        format!("{COMMON}{}", crate::input::source(widths))
+    /// (see [`crate::input`]), its loops in `form`.
+    pub fn input(widths: crate::input::Widths, form: crate::Form) -> String {
+        format!("{COMMON}{}", crate::input::source(widths, form))
     }
 
     /// The output-MLP kernel for GRU width `hidden` and hidden-layer width `out_hidden`,
-    /// prelude included: generated, not a file (see [`crate::output`]).
-    pub fn output(hidden: usize, out_hidden: usize) -> String {
-        format!("{COMMON}{}", crate::output::source(hidden, out_hidden))
+    /// prelude included: generated, not a file (see [`crate::output`]), its loops in `form`.
+    pub fn output(hidden: usize, out_hidden: usize, form: crate::Form) -> String {
+        format!(
+            "{COMMON}{}",
+            crate::output::source(hidden, out_hidden, form)
+        )
     }
 
     /// The LayerNorm kernel for chunks of `frames` x `hidden`, prelude included: generated,
@@ -457,18 +461,20 @@ impl GpuGenerator {
         };
         let pipeline = |label: &str, source: &str| pipeline_for(label, source, false);
         let streaming = |label: &str, source: &str| pipeline_for(label, source, true);
+        // Each subgroup kernel falls back to its portable form where its shape does not fit.
+        let device_subgroups = fixed_subgroup_size(device);
+        let form = Form::for_subgroups(device_subgroups);
         let project_pipelines = [
             project::Shape::first_layer(a),
             project::Shape::second_layer(a),
         ]
-        .map(|shape| streaming("gru_project", &shaders::project(shape)));
-        // Each subgroup kernel falls back to its portable form where its shape does not fit.
-        let device_subgroups = fixed_subgroup_size(device);
+        .map(|shape| streaming("gru_project", &shaders::project(shape, form)));
         let recurrent_pipeline =
             pipeline("gru_recurrent", &shaders::recurrent(h, device_subgroups));
-        let output_pipeline = streaming("generator_output", &shaders::output(h, a.out_hidden));
+        let output_pipeline =
+            streaming("generator_output", &shaders::output(h, a.out_hidden, form));
         let widths = input::Widths::of(a);
-        let input_pipeline = streaming("generator_input", &shaders::input(widths));
+        let input_pipeline = streaming("generator_input", &shaders::input(widths, form));
         let subgroup_size = device_subgroups.filter(|&n| recurrent::supports_subgroup_size(h, n));
         let norm_pipeline = pipeline("layer_norm", &shaders::layer_norm(t, h));
         let seed_pipeline = pipeline("gru_seed", shaders::SEED);

@@ -6,7 +6,19 @@
 
 use std::fmt::Write;
 
-use crate::codegen::weight_quad;
+use crate::codegen::{dot_loop, weight_quad, Form, Term};
+
+/// The terms of a compact loop over `quads` quads of every frame's vector in `shared_q`
+/// (frame f's at `f * quads`), into accumulators `{acc}0`, `{acc}1`, ...
+fn frame_terms(acc: &str, frames: usize, quads: usize) -> Vec<Term<'static>> {
+    (0..frames)
+        .map(|f| Term {
+            acc: format!("{acc}{f}"),
+            array: "shared_q",
+            base: format!("{}u", f * quads),
+        })
+        .collect()
+}
 
 /// Frames per workgroup: a chunk's 34 frames in two blocks, so that at one chunk each of two
 /// CPU threads of a software rasteriser takes one.
@@ -41,11 +53,15 @@ const HEADER: &str = "\
 // 2) compute on the last row and store nothing, so no branch encloses the reads. On real
 // GPUs the tiles are the usual blocked matrix product and the written-out loops what a
 // compiler would unroll.
+//
+// Compact form (devices without fixed-width subgroups: the browser): the same phases, the
+// loops over the inputs kept as WGSL loops. SwiftShader compiles every pipeline when the
+// page starts; this form takes it ~1.3 s, the written-out one ~9.5 s.
 ";
 
 /// The kernel's WGSL (without the prelude) for GRU width `hidden` and hidden layer width
-/// `out_hidden` (multiples of 4; `out_hidden` at most [`WORKGROUP`]).
-pub fn source(hidden: usize, out_hidden: usize) -> String {
+/// `out_hidden` (multiples of 4; `out_hidden` at most [`WORKGROUP`]), its loops in `form`.
+pub fn source(hidden: usize, out_hidden: usize, form: Form) -> String {
     let frames = FRAMES_PER_GROUP;
     let in_quads = hidden / 4;
     let out_quads = out_hidden / 4;
@@ -100,15 +116,27 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     {{",
             n = frames * width
         );
-        for k in 0..width {
-            let wk = weight_quad(&mut s, "        ", "w1", q0 + k, pairs);
-            let _ = writeln!(s, "        let u{k} = {wk};");
-            for f in 0..frames {
-                let _ = writeln!(
-                    s,
-                    "        a{f} = a{f} + u{k} * shared_q[{}u];",
-                    f * width + k
-                );
+        if form == Form::Compact {
+            let terms = frame_terms("a", frames, width);
+            dot_loop(
+                &mut s,
+                "        ",
+                &format!("w1 + {q0}u"),
+                width,
+                pairs,
+                &terms,
+            );
+        } else {
+            for k in 0..width {
+                let wk = weight_quad(&mut s, "        ", "w1", q0 + k, pairs);
+                let _ = writeln!(s, "        let u{k} = {wk};");
+                for f in 0..frames {
+                    let _ = writeln!(
+                        s,
+                        "        a{f} = a{f} + u{k} * shared_q[{}u];",
+                        f * width + k
+                    );
+                }
             }
         }
         s.push_str("    }\n");
@@ -140,15 +168,20 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     }
     let pairs = out_quads.is_multiple_of(2);
     s.push_str("    {\n");
-    for k in 0..out_quads {
-        let wk = weight_quad(&mut s, "    ", "w2", k, pairs);
-        let _ = writeln!(s, "    let v{k} = {wk};");
-        for f in 0..frames {
-            let _ = writeln!(
-                s,
-                "    c{f} = c{f} + v{k} * shared_q[{}u];",
-                f * out_quads + k
-            );
+    if form == Form::Compact {
+        let terms = frame_terms("c", frames, out_quads);
+        dot_loop(&mut s, "        ", "w2", out_quads, pairs, &terms);
+    } else {
+        for k in 0..out_quads {
+            let wk = weight_quad(&mut s, "        ", "w2", k, pairs);
+            let _ = writeln!(s, "        let v{k} = {wk};");
+            for f in 0..frames {
+                let _ = writeln!(
+                    s,
+                    "        c{f} = c{f} + v{k} * shared_q[{}u];",
+                    f * out_quads + k
+                );
+            }
         }
     }
     s.push_str("    }\n");

@@ -9,6 +9,8 @@
 
 use std::fmt::Write;
 
+use crate::codegen::Form;
+
 /// Frames per workgroup (and per invocation's register block).
 pub const FRAME_BLOCK: usize = 17;
 /// Rows per invocation's register block.
@@ -56,6 +58,10 @@ const HEADER: &str = "\
 // indexed private array is a per-lane gather). On real GPUs the shared-memory tile is the
 // usual blocked matrix product and the unrolled loop what a compiler would produce; a layer
 // still gives hundreds of invocations per chunk and thousands per batch.
+//
+// Compact form (devices without fixed-width subgroups: the browser): the loop over the input
+// quads is a WGSL loop over pairs of quads; SwiftShader, which compiles every pipeline when
+// the page starts, takes ~1-2 s for it against ~4-8.5 s for the written-out one.
 ";
 
 /// What a projection kernel is generated for.
@@ -94,8 +100,9 @@ impl Shape {
     }
 }
 
-/// The projection kernel's WGSL (without the prelude) for `shape`.
-pub fn source(shape: Shape) -> String {
+/// The projection kernel's WGSL (without the prelude) for `shape`, its loop over the input
+/// quads in `form`.
+pub fn source(shape: Shape, form: Form) -> String {
     let q = shape.input_quads;
     let qp = shape.row_quads;
     // Input quads staged in workgroup memory at a time: WebGPU guarantees only 16 KiB of it.
@@ -164,7 +171,10 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     workgroupBarrier();",
             FRAME_BLOCK * len
         );
-        phase_quads(&mut s, phase, len, q, qp);
+        match form {
+            Form::WrittenOut => phase_quads(&mut s, phase, len, q, qp),
+            Form::Compact => phase_loop(&mut s, phase, len, qp),
+        }
     }
     if shape.folded {
         // Frames t < S of a chunk take slot t of gc, later ones slot S. Where the seed frames
@@ -229,6 +239,60 @@ fn phase_quads(s: &mut String, phase: usize, len: usize, q: usize, qp: usize) {
                 );
             }
             s.push_str("        }\n");
+        }
+        s.push_str("    }\n");
+    }
+}
+
+/// The compact form of [`phase_quads`]: a WGSL loop over the pairs of input quads, the last
+/// quad written out where `len` is odd (its pair's second quad is padding or folded).
+fn phase_loop(s: &mut String, phase: usize, len: usize, qp: usize) {
+    let pairs = len / 2;
+    let mut frames = String::new();
+    for half in 0..2 {
+        let _ = writeln!(
+            frames,
+            "        {{
+            let wm = mat4x4<f32>(r0[{half}], r1[{half}], r2[{half}], r3[{half}]);"
+        );
+        for f in 0..FRAME_BLOCK {
+            let _ = writeln!(
+                frames,
+                "            acc{f} = acc{f} + xs[{} + k + {half}u] * wm;",
+                f * len
+            );
+        }
+        frames.push_str("        }\n");
+    }
+    if pairs > 0 {
+        let _ = writeln!(s, "    for (var k = 0u; k < {}u; k = k + 2u) {{", 2 * pairs);
+        for r in 0..ROW_BLOCK {
+            let _ = writeln!(
+                s,
+                "        let r{r} = wq2(p0 + {}u + k / 2u);",
+                (r * qp + phase) / 2
+            );
+        }
+        s.push_str(&frames);
+        s.push_str("    }\n");
+    }
+    if len % 2 == 1 {
+        // The odd last quad: the written-out form of one quad.
+        let k = phase + len - 1;
+        s.push_str("    {\n");
+        for r in 0..ROW_BLOCK {
+            let _ = writeln!(s, "        let r{r} = wq2(p0 + {}u);", (r * qp + k) / 2);
+        }
+        let _ = writeln!(
+            s,
+            "        let wm = mat4x4<f32>(r0[0], r1[0], r2[0], r3[0]);"
+        );
+        for f in 0..FRAME_BLOCK {
+            let _ = writeln!(
+                s,
+                "        acc{f} = acc{f} + xs[{}] * wm;",
+                f * len + k - phase
+            );
         }
         s.push_str("    }\n");
     }

@@ -41,6 +41,12 @@ const HEADER: &str = "\
 // barrier per step keeps the whole recurrence in one dispatch; a dispatch per step would cost
 // 34 dispatches of ~100 us on software rasterisers. Real GPUs keep the named weights in
 // registers, the same as a compiler-unrolled loop.
+//
+// The portable variant (no fixed-width subgroups: the browser) keeps 4 units per invocation
+// but fetches the weights from the texture inside the step loop, in a WGSL loop over the state
+// quads: real GPUs serve those fetches from their texture caches, and SwiftShader, which
+// compiles every pipeline when the page starts, takes 0.25 s for it against 5.4 s with the
+// weights in named values.
 ";
 
 /// Whether the subgroup variant of [`source`] works for hidden width `hidden` and a device
@@ -118,10 +124,14 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
             line(format!(
                 "    let quad_{gate}{u} = layer.w_hh / 4u + (row_{gate} + {u}u) * {q}u;"
             ));
-            for k in 0..q {
-                line(format!(
-                    "    let w{gate}{u}_{k} = wq(quad_{gate}{u} + {k}u);"
-                ));
+            // The subgroup variant keeps the weights in named values; the portable one fetches
+            // them in its step loop (see the header).
+            if subgroup_size.is_some() {
+                for k in 0..q {
+                    line(format!(
+                        "    let w{gate}{u}_{k} = wq(quad_{gate}{u} + {k}u);"
+                    ));
+                }
             }
         }
     }
@@ -137,32 +147,47 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     for u in 0..units {
         line(format!("        var acc_r{u} = vec4<f32>(0.0);\n        var acc_z{u} = vec4<f32>(0.0);\n        var acc_n{u} = vec4<f32>(0.0);"));
     }
-    if let Some(n) = subgroup_size {
-        for m in 0..q / n {
-            line(format!(
-                "        let v{m} = h_shared[read + lane + {}u];",
-                m * n
-            ));
-        }
-    }
-    for k in 0..q {
-        let read = match subgroup_size {
-            Some(n) => format!("subgroupBroadcast(v{}, {}u)", k / n, k % n),
-            None => format!("h_shared[read + {k}u]"),
-        };
-        line(format!("        let hq{k} = {read};"));
-    }
-    // Unit by unit, the state quads in order, the three gates together: each accumulator
-    // stays in registers across its unit's run (with the quads outermost, all 3U spilled and
-    // were reloaded and stored at every multiply-add; this order took the kernel from 1.97 to
-    // ~1.55 ms per chunk on an AVX2 host).
-    for u in 0..units {
-        for k in 0..q {
-            for gate in ["r", "z", "n"] {
+    match subgroup_size {
+        Some(n) => {
+            for m in 0..q / n {
                 line(format!(
-                    "        acc_{gate}{u} = acc_{gate}{u} + w{gate}{u}_{k} * hq{k};"
+                    "        let v{m} = h_shared[read + lane + {}u];",
+                    m * n
                 ));
             }
+            for k in 0..q {
+                line(format!(
+                    "        let hq{k} = subgroupBroadcast(v{}, {}u);",
+                    k / n,
+                    k % n
+                ));
+            }
+            // Unit by unit, the state quads in order, the three gates together: each
+            // accumulator stays in registers across its unit's run (with the quads outermost,
+            // all 3U spilled and were reloaded and stored at every multiply-add; this order
+            // took the kernel from 1.97 to ~1.55 ms per chunk on an AVX2 host).
+            for u in 0..units {
+                for k in 0..q {
+                    for gate in ["r", "z", "n"] {
+                        line(format!(
+                            "        acc_{gate}{u} = acc_{gate}{u} + w{gate}{u}_{k} * hq{k};"
+                        ));
+                    }
+                }
+            }
+        }
+        None => {
+            line(format!(
+                "        for (var k = 0u; k < {q}u; k = k + 1u) {{\n            let hq = h_shared[read + k];"
+            ));
+            for u in 0..units {
+                for gate in ["r", "z", "n"] {
+                    line(format!(
+                        "            acc_{gate}{u} = acc_{gate}{u} + wq(quad_{gate}{u} + k) * hq;"
+                    ));
+                }
+            }
+            line("        }".into());
         }
     }
     // g holds 6H floats per frame: forward r, z, n, then reverse r, z, n; quads of 4 units.

@@ -5,6 +5,10 @@
 use gesture_gpu::input::Widths;
 use gesture_gpu::project::Shape;
 use gesture_gpu::shaders;
+use gesture_gpu::Form;
+
+/// Both forms of the kernels with written-out loops.
+const FORMS: [Form; 2] = [Form::WrittenOut, Form::Compact];
 use gesture_model::manifest::Architecture;
 
 fn validate(source: &str) -> Result<(), String> {
@@ -111,8 +115,10 @@ fn projection_kernel_validates_for_tiny_and_default_widths() {
             odd,
             many_seeds,
         ] {
-            if let Err(error) = validate(&shaders::project(shape)) {
-                panic!("projection kernel for {shape:?}: {error}");
+            for form in FORMS {
+                if let Err(error) = validate(&shaders::project(shape, form)) {
+                    panic!("projection kernel for {shape:?} ({form:?}): {error}");
+                }
             }
         }
     }
@@ -134,17 +140,17 @@ fn layer_norm_kernel_validates_for_tiny_and_default_blocks() {
 
 #[test]
 fn output_kernel_validates_for_tiny_and_default_widths() {
-    for a in architectures() {
-        if let Err(error) = validate(&shaders::output(a.gru_hidden, a.out_hidden)) {
-            panic!(
-                "output kernel for {} -> {}: {error}",
-                a.gru_hidden, a.out_hidden
-            );
+    // The last pair: widths past one staging tile of the input.
+    let widths = architectures()
+        .map(|a| (a.gru_hidden, a.out_hidden))
+        .into_iter()
+        .chain([(512, 128)]);
+    for (hidden, out_hidden) in widths {
+        for form in FORMS {
+            if let Err(error) = validate(&shaders::output(hidden, out_hidden, form)) {
+                panic!("output kernel for {hidden} -> {out_hidden} ({form:?}): {error}");
+            }
         }
-    }
-    // Widths past one staging tile of the input.
-    if let Err(error) = validate(&shaders::output(512, 128)) {
-        panic!("output kernel for 512 -> 128: {error}");
     }
 }
 
@@ -152,8 +158,10 @@ fn output_kernel_validates_for_tiny_and_default_widths() {
 fn input_kernel_validates_for_tiny_and_default_widths() {
     for a in architectures() {
         let widths = Widths::of(&a);
-        if let Err(error) = validate(&shaders::input(widths)) {
-            panic!("input kernel for {widths:?}: {error}");
+        for form in FORMS {
+            if let Err(error) = validate(&shaders::input(widths, form)) {
+                panic!("input kernel for {widths:?} ({form:?}): {error}");
+            }
         }
     }
 }
@@ -166,21 +174,26 @@ fn every_kernel_validates_with_packed_f16_weights() {
         .iter()
         .map(|&(name, source)| (name.to_string(), source.to_string()))
         .collect();
-    sources.push((
-        "projection 1".into(),
-        shaders::project(Shape::first_layer(&default)),
-    ));
-    sources.push((
-        "projection 2".into(),
-        shaders::project(Shape::second_layer(&default)),
-    ));
+    for form in FORMS {
+        sources.push((
+            format!("projection 1 ({form:?})"),
+            shaders::project(Shape::first_layer(&default), form),
+        ));
+        sources.push((
+            format!("projection 2 ({form:?})"),
+            shaders::project(Shape::second_layer(&default), form),
+        ));
+        sources.push((
+            format!("input ({form:?})"),
+            shaders::input(Widths::of(&default), form),
+        ));
+        sources.push((
+            format!("output ({form:?})"),
+            shaders::output(default.gru_hidden, default.out_hidden, form),
+        ));
+    }
     sources.push(("recurrent".into(), shaders::recurrent(256, None)));
     sources.push(("layer norm".into(), shaders::layer_norm(34, 256)));
-    sources.push(("input".into(), shaders::input(Widths::of(&default))));
-    sources.push((
-        "output".into(),
-        shaders::output(default.gru_hidden, default.out_hidden),
-    ));
     for (name, source) in sources {
         let packed = with_weight_format(&source, WeightFormat::PackedF16);
         assert!(packed.contains("texture_2d<u32>"), "{name}");
@@ -210,8 +223,14 @@ fn every_kernel_fits_webgpus_default_workgroup_memory() {
     const LIMIT: u32 = 16384;
     for a in architectures() {
         let mut sources = vec![
-            ("projection 1", shaders::project(Shape::first_layer(&a))),
-            ("projection 2", shaders::project(Shape::second_layer(&a))),
+            (
+                "projection 1",
+                shaders::project(Shape::first_layer(&a), Form::WrittenOut),
+            ),
+            (
+                "projection 2",
+                shaders::project(Shape::second_layer(&a), Form::WrittenOut),
+            ),
             ("recurrent", shaders::recurrent(a.gru_hidden, None)),
             (
                 "recurrent (subgroups)",
@@ -221,8 +240,11 @@ fn every_kernel_fits_webgpus_default_workgroup_memory() {
                 "layer norm",
                 shaders::layer_norm(a.chunk_frames, a.gru_hidden),
             ),
-            ("input", shaders::input(Widths::of(&a))),
-            ("output", shaders::output(a.gru_hidden, a.out_hidden)),
+            ("input", shaders::input(Widths::of(&a), Form::WrittenOut)),
+            (
+                "output",
+                shaders::output(a.gru_hidden, a.out_hidden, Form::WrittenOut),
+            ),
         ];
         sources.extend(
             shaders::ALL

@@ -27,7 +27,7 @@ fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
             ("recurrent (generated)", shaders::recurrent(256, None)),
             (
                 "projection (generated)",
-                shaders::project(Shape::first_layer(&arch)),
+                shaders::project(Shape::first_layer(&arch), gesture_gpu::Form::Compact),
             ),
         ];
         let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));
