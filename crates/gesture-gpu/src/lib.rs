@@ -34,7 +34,8 @@
 //! staging; the LayerNorm reduction). Where the device has subgroup operations with one fixed
 //! width (lavapipe), the recurrence shares the state among lanes with subgroup broadcasts
 //! instead of a memory read per quad and lane (see [`recurrent`]); [`headless_device`] asks
-//! for the feature.
+//! for the feature. Elsewhere (the browser, where SwiftShader compiles every pipeline when the
+//! page starts) the kernels are generated in their compact [`Form`], loops kept as loops.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
 //! Batching multiplies the work per dispatch without adding dispatches.
 //!
