@@ -16,6 +16,9 @@ use crate::error::GpuError;
 
 /// Widest hidden layer the kernels support (their workgroup size).
 pub const MAX_HIDDEN: usize = 256;
+/// Widest pose the sequence path's seed kernel (`gru_seed.wgsl`, its `MAX_POSE_QUADS`) takes:
+/// the 36 rotation-vector columns of DESIGN.md's motion representation.
+pub const MAX_POSE_DIM: usize = 36;
 
 /// Texels (quads of floats) per row of the weight texture; `WEIGHT_ROW_SHIFT` in
 /// `generator_common.wgsl` is its base-2 logarithm.
@@ -249,6 +252,12 @@ pub fn check_supported(w: &GeneratorWeights) -> Result<(), GpuError> {
         return Err(GpuError::Unsupported(format!(
             "audio_out ({}), noise_out ({}) and pose_dim ({}) must be multiples of 4",
             a.audio_out, a.noise_out, a.pose_dim
+        )));
+    }
+    if a.pose_dim > MAX_POSE_DIM {
+        return Err(GpuError::Unsupported(format!(
+            "pose_dim {} (at most {MAX_POSE_DIM})",
+            a.pose_dim
         )));
     }
     if widest.iter().any(|&w| w > MAX_HIDDEN) {

@@ -43,3 +43,17 @@ fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
         }
     }
 }
+
+#[test]
+fn the_seed_kernel_takes_the_widest_pose_the_layout_allows() {
+    let quads = gesture_gpu::layout::MAX_POSE_DIM / 4;
+    let declared = format!("const MAX_POSE_QUADS: u32 = {quads}u;");
+    assert!(
+        shaders::SEED.contains(&declared),
+        "gru_seed.wgsl should declare `{declared}`"
+    );
+    // Its written-out loop reads every one of those quads.
+    for k in 0..quads {
+        assert!(shaders::SEED.contains(&format!("* seed[{k}]")), "quad {k}");
+    }
+}
