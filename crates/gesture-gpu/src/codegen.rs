@@ -59,25 +59,55 @@ impl Form {
     }
 }
 
-/// One accumulation of a [`dot_loop`]: `{acc} += W[row, quad] . {array}[{base} + quad]`.
+/// One accumulation of a [`dot`]: `{acc} += W[row, quad] . {array}[base + quad]`.
 pub(crate) struct Term<'a> {
     pub acc: String,
     pub array: &'a str,
-    pub base: String,
+    pub base: usize,
 }
 
-/// The compact form of a dot product over `quads` weight quads of the row at quad `row` (a
-/// WGSL expression, an even quad where `pairs`) with vectors in workgroup memory: a WGSL loop,
-/// the weights fetched two quads at a time (one texel where they are packed f16) where
-/// `pairs`, each fetch feeding every term.
-pub(crate) fn dot_loop(
+impl Term<'_> {
+    /// The WGSL statement adding `weight` times the vector at `{array}[{index}]`.
+    fn add(&self, weight: &str, index: &str) -> String {
+        format!(
+            "{acc} = {acc} + {weight} * {a}[{index}];",
+            acc = self.acc,
+            a = self.array
+        )
+    }
+}
+
+/// A dot product over `quads` weight quads of the row at quad `row` (a WGSL expression, an
+/// even quad where `pairs`) with vectors in workgroup memory, each weight fetch feeding every
+/// term; where `pairs`, the weights come two quads at a time (one texel where they are packed
+/// f16). Written out, in a block of its own at `indent`, every read is at a constant address;
+/// compact, it is a WGSL loop (see [`Form`]).
+pub(crate) fn dot(
     s: &mut String,
+    form: Form,
     indent: &str,
     row: &str,
     quads: usize,
     pairs: bool,
     terms: &[Term],
 ) {
+    if form == Form::WrittenOut {
+        let inner = format!("{indent}    ");
+        let _ = writeln!(s, "{indent}{{");
+        for k in 0..quads {
+            let fetch = weight_quad(s, &inner, row, k, pairs);
+            let _ = writeln!(s, "{inner}let wk{k} = {fetch};");
+            for t in terms {
+                let _ = writeln!(
+                    s,
+                    "{inner}{}",
+                    t.add(&format!("wk{k}"), &format!("{}u", t.base + k))
+                );
+            }
+        }
+        let _ = writeln!(s, "{indent}}}");
+        return;
+    }
     let whole = if pairs { quads - quads % 2 } else { quads };
     let step = if pairs { 2 } else { 1 };
     if whole > 0 {
@@ -91,23 +121,16 @@ pub(crate) fn dot_loop(
             let _ = writeln!(s, "{indent}    let wk = wq({row} + k);");
         }
         for t in terms {
-            if pairs {
-                let _ = writeln!(
-                    s,
-                    "{indent}    {acc} = {acc} + wp[0] * {a}[{b} + k] + wp[1] * {a}[{b} + k + 1u];",
-                    acc = t.acc,
-                    a = t.array,
-                    b = t.base
-                );
+            let line = if pairs {
+                format!(
+                    "{} {}",
+                    t.add("wp[0]", &format!("{}u + k", t.base)),
+                    t.add("wp[1]", &format!("{}u + k + 1u", t.base))
+                )
             } else {
-                let _ = writeln!(
-                    s,
-                    "{indent}    {acc} = {acc} + wk * {a}[{b} + k];",
-                    acc = t.acc,
-                    a = t.array,
-                    b = t.base
-                );
-            }
+                t.add("wk", &format!("{}u + k", t.base))
+            };
+            let _ = writeln!(s, "{indent}    {line}");
         }
         let _ = writeln!(s, "{indent}}}");
     }
@@ -117,10 +140,8 @@ pub(crate) fn dot_loop(
         for t in terms {
             let _ = writeln!(
                 s,
-                "{indent}    {acc} = {acc} + wk * {a}[{b} + {whole}u];",
-                acc = t.acc,
-                a = t.array,
-                b = t.base
+                "{indent}    {}",
+                t.add("wk", &format!("{}u", t.base + whole))
             );
         }
         let _ = writeln!(s, "{indent}}}");

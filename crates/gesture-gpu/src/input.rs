@@ -7,7 +7,7 @@ use std::fmt::Write;
 
 use gesture_model::manifest::Architecture;
 
-use crate::codegen::{dot_loop, weight_quad, Form, Term};
+use crate::codegen::{dot, Form, Term};
 
 /// Frames per workgroup (each second-layer weight texel fetched feeds this many frames;
 /// 34 = 2 x 17).
@@ -119,7 +119,7 @@ impl Widths {
 /// Dot products of one weight row (quads from the WGSL value `row`) with several vectors of
 /// `quads` quads of workgroup memory (`hidden`), vector f starting at quad `bases[f]`, into
 /// accumulators `{acc}0`, `{acc}1`, ... declared here; each weight quad is fetched once for
-/// all of them, and every read is at a constant address.
+/// all of them (see [`dot`] for `form`).
 fn dot_rows(s: &mut String, acc: &str, row: &str, bases: &[usize], quads: usize, form: Form) {
     for f in 0..bases.len() {
         let _ = writeln!(s, "    var {acc}{f} = vec4<f32>(0.0);");
@@ -127,32 +127,16 @@ fn dot_rows(s: &mut String, acc: &str, row: &str, bases: &[usize], quads: usize,
     // Rows of an even number of quads start on even quads (tensors are aligned to them), so
     // their weights come in pairs, one texel each where they are packed f16.
     let pairs = quads.is_multiple_of(2);
-    if form == Form::Compact {
-        let terms: Vec<Term> = bases
-            .iter()
-            .enumerate()
-            .map(|(f, base)| Term {
-                acc: format!("{acc}{f}"),
-                array: "hidden",
-                base: format!("{base}u"),
-            })
-            .collect();
-        dot_loop(s, "    ", row, quads, pairs, &terms);
-        return;
-    }
-    s.push_str("    {\n");
-    for k in 0..quads {
-        let fetch = weight_quad(s, "        ", row, k, pairs);
-        let _ = writeln!(s, "        let wk{k} = {fetch};");
-        for (f, base) in bases.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "        {acc}{f} = {acc}{f} + wk{k} * hidden[{}u];",
-                base + k
-            );
-        }
-    }
-    s.push_str("    }\n");
+    let terms: Vec<Term> = bases
+        .iter()
+        .enumerate()
+        .map(|(f, &base)| Term {
+            acc: format!("{acc}{f}"),
+            array: "hidden",
+            base,
+        })
+        .collect();
+    dot(s, form, "    ", row, quads, pairs, &terms);
 }
 
 /// Phase 1: the copy of the block's audio features and the chunk's noise into `staged`, and
@@ -335,49 +319,26 @@ fn fold(s: &mut String, widths: Widths, form: Form) {
         let w_seed = w_noise + {nq}u;
         var an = vec4<f32>(0.0);"
         );
-        if compact {
-            let noise = [Term {
-                acc: "an".into(),
-                array: "cond",
-                base: "0u".into(),
-            }];
-            dot_loop(s, "        ", "w_noise", nq, pairs_noise, &noise);
-        } else {
-            for k in 0..nq {
-                let fetch = weight_quad(s, "        ", "w_noise", k, pairs_noise);
-                let _ = writeln!(s, "        an = an + {fetch} * cond[{k}u];");
-            }
-        }
+        let noise = [Term {
+            acc: "an".into(),
+            array: "cond",
+            base: 0,
+        }];
+        dot(s, form, "        ", "w_noise", nq, pairs_noise, &noise);
         for t in 0..seeds {
             let _ = writeln!(s, "        var as{t} = vec4<f32>(0.0);");
         }
-        s.push_str("        {\n");
-        if compact {
-            let terms: Vec<Term> = (0..seeds)
-                .map(|t| Term {
-                    acc: format!("as{t}"),
-                    array: "cond",
-                    base: format!("{}u", nq + t * pq),
-                })
-                .collect();
-            dot_loop(s, "            ", "w_seed", pq, pairs_seed, &terms);
-        } else {
-            for k in 0..pq {
-                let fetch = weight_quad(s, "            ", "w_seed", k, pairs_seed);
-                let _ = writeln!(s, "            let ws{k} = {fetch};");
-                for t in 0..seeds {
-                    let _ = writeln!(
-                        s,
-                        "            as{t} = as{t} + ws{k} * cond[{}u];",
-                        nq + t * pq + k
-                    );
-                }
-            }
-        }
+        let seed_terms: Vec<Term> = (0..seeds)
+            .map(|t| Term {
+                acc: format!("as{t}"),
+                array: "cond",
+                base: nq + t * pq,
+            })
+            .collect();
+        dot(s, form, "        ", "w_seed", pq, pairs_seed, &seed_terms);
         let _ = writeln!(
             s,
-            "        }}
-        let c = dot(an, one) + w(layer.b_ih + row);
+            "        let c = dot(an, one) + w(layer.b_ih + row);
         let base = wid.y * {slots}u * rows + row;
         if (r < rows) {{
             gc[base + {seeds}u * rows] = c;",

@@ -6,16 +6,16 @@
 
 use std::fmt::Write;
 
-use crate::codegen::{dot_loop, weight_quad, Form, Term};
+use crate::codegen::{dot, Form, Term};
 
-/// The terms of a compact loop over `quads` quads of every frame's vector in `shared_q`
-/// (frame f's at `f * quads`), into accumulators `{acc}0`, `{acc}1`, ...
+/// The terms of a [`dot`] with `quads` quads of every frame's vector in `shared_q` (frame
+/// f's at `f * quads`), into accumulators `{acc}0`, `{acc}1`, ...
 fn frame_terms(acc: &str, frames: usize, quads: usize) -> Vec<Term<'static>> {
     (0..frames)
         .map(|f| Term {
             acc: format!("{acc}{f}"),
             array: "shared_q",
-            base: format!("{}u", f * quads),
+            base: f * quads,
         })
         .collect()
 }
@@ -112,34 +112,19 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let f = e / {width}u;
         shared_q[e] = x[(chunk0 + min(t0 + f, last)) * {in_quads}u + {q0}u + e % {width}u];
     }}
-    workgroupBarrier();
-    {{",
+    workgroupBarrier();",
             n = frames * width
         );
-        if form == Form::Compact {
-            let terms = frame_terms("a", frames, width);
-            dot_loop(
-                &mut s,
-                "        ",
-                &format!("w1 + {q0}u"),
-                width,
-                pairs,
-                &terms,
-            );
-        } else {
-            for k in 0..width {
-                let wk = weight_quad(&mut s, "        ", "w1", q0 + k, pairs);
-                let _ = writeln!(s, "        let u{k} = {wk};");
-                for f in 0..frames {
-                    let _ = writeln!(
-                        s,
-                        "        a{f} = a{f} + u{k} * shared_q[{}u];",
-                        f * width + k
-                    );
-                }
-            }
-        }
-        s.push_str("    }\n");
+        let terms = frame_terms("a", frames, width);
+        dot(
+            &mut s,
+            form,
+            "    ",
+            &format!("w1 + {q0}u"),
+            width,
+            pairs,
+            &terms,
+        );
     }
     // Everyone has read the last tile before the hidden layers overwrite it.
     s.push_str("    workgroupBarrier();\n");
@@ -167,24 +152,8 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         let _ = writeln!(s, "    var c{f} = vec4<f32>(0.0);");
     }
     let pairs = out_quads.is_multiple_of(2);
-    s.push_str("    {\n");
-    if form == Form::Compact {
-        let terms = frame_terms("c", frames, out_quads);
-        dot_loop(&mut s, "        ", "w2", out_quads, pairs, &terms);
-    } else {
-        for k in 0..out_quads {
-            let wk = weight_quad(&mut s, "        ", "w2", k, pairs);
-            let _ = writeln!(s, "        let v{k} = {wk};");
-            for f in 0..frames {
-                let _ = writeln!(
-                    s,
-                    "        c{f} = c{f} + v{k} * shared_q[{}u];",
-                    f * out_quads + k
-                );
-            }
-        }
-    }
-    s.push_str("    }\n");
+    let terms = frame_terms("c", frames, out_quads);
+    dot(&mut s, form, "    ", "w2", out_quads, pairs, &terms);
     s.push_str(
         "    if (i < dims.pose_dim) {
         let bias = w(dims.o2_b + o);
