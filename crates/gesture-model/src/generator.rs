@@ -227,10 +227,20 @@ impl CpuGenerator {
 /// the seed poses are zero after the seed frames (DESIGN.md 5: the model only ever sees seed
 /// poses there, and the GPU generator folds the seed term into the first frames).
 pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelError> {
+    check_parts(a, &input.audio, &input.z, &input.seed)
+}
+
+/// [`check_input`] on the three parts of a chunk's input, wherever they are stored.
+pub fn check_parts(
+    a: &Architecture,
+    audio: &[f32],
+    z: &[f32],
+    seed: &[f32],
+) -> Result<(), ModelError> {
     let fields = [
-        ("audio", &input.audio, a.chunk_frames * a.audio_dim),
-        ("z", &input.z, a.noise_dim),
-        ("seed", &input.seed, a.chunk_frames * a.pose_dim),
+        ("audio", audio, a.chunk_frames * a.audio_dim),
+        ("z", z, a.noise_dim),
+        ("seed", seed, a.chunk_frames * a.pose_dim),
     ];
     for (what, values, len) in fields {
         if values.len() != len {
@@ -247,7 +257,7 @@ pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelErro
         }
     }
     let seeded = a.seed_frames * a.pose_dim;
-    if let Some(i) = input.seed[seeded..].iter().position(|&v| v != 0.0) {
+    if let Some(i) = seed[seeded..].iter().position(|&v| v != 0.0) {
         return Err(ModelError::input(
             "seed",
             format!(

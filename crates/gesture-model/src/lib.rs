@@ -6,11 +6,13 @@
 //! - [`bvh`]: reading any BVH file into model motion, writing motion as Takeuchi BVH;
 //! - [`manifest`], [`weights`], [`model`]: the weights contract (DESIGN.md 7), strictly checked;
 //! - [`generator`]: the CPU reference generator (DESIGN.md 5), the ground truth for GPU paths;
+//! - [`fast`]: the fast CPU generator (batched, SIMD), which the page and the CLI run;
 //! - [`synth`], [`noise`], [`filter`]: chunked synthesis of any length, seeded noise, smoothing;
 //! - [`golden`]: the trainer's golden outputs that the generators are tested against.
 
 pub mod bvh;
 pub mod error;
+pub mod fast;
 pub mod filter;
 pub mod generator;
 pub mod golden;
@@ -24,6 +26,7 @@ pub mod synth;
 pub mod weights;
 
 pub use error::ModelError;
+pub use fast::FastGenerator;
 pub use generator::{ChunkGenerator, ChunkInput, CpuGenerator, SequenceChunk};
 pub use manifest::Manifest;
 pub use model::Model;

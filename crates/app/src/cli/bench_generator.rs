@@ -1,8 +1,10 @@
-//! `gesticulate bench generator`: the generator on the GPU against the CPU reference and PyTorch.
+//! `gesticulate bench generator`: the generators (WGSL on the GPU, the fast CPU path, the CPU
+//! reference) against PyTorch.
 //!
 //! All in one run on the same machine and the same weights: per-chunk latency at batch 1,
-//! throughput at batch `--batch` (default 16), the CPU reference (one thread), and PyTorch on
-//! CPU through the trainer's Python environment; then a whole `--file-s` second file as
+//! throughput at batch `--batch` (default 16), the fast CPU generator and the CPU reference
+//! (one thread each), and PyTorch on CPU through the trainer's Python environment (its default
+//! thread count, printed); then a whole `--file-s` second file as
 //! `gesticulate synth` does it (on the GPU one chained sequence, `GpuGenerator::run_sequence`;
 //! also one submission per chunk, for comparison).
 
@@ -19,9 +21,11 @@ use gesture_gpu::{
 };
 use gesture_model::noise::chunk_noise;
 use gesture_model::synth::{chunk_count, synthesize, Smoothing};
-use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, ModelError};
+use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, ModelError};
+use serde_json::{json, Map, Value};
 
-/// Benchmark the generator: WGSL on the adapter found, CPU reference, PyTorch CPU.
+/// Benchmark the generator: WGSL on the adapter found, the fast CPU path, the CPU reference,
+/// PyTorch CPU.
 ///
 /// Run from the repository root, so the trainer's Python environment and the bundled model's
 /// manifest (`crates/gesture-model/assets/default.json`) are found.
@@ -58,6 +62,10 @@ pub struct BenchGeneratorArgs {
     /// Seconds of --profile-stage.
     #[arg(long, default_value_t = 10.0)]
     pub profile_s: f64,
+    /// Print the figures as one JSON object on standard output (the table goes to standard
+    /// error).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Timed repetitions of each whole-file measurement (the median is printed).
@@ -124,10 +132,39 @@ fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
         .collect()
 }
 
-fn row(name: &str, latency_s: Option<f64>, batch_s: Option<f64>, batch: usize, note: &str) {
+/// Prints a line of the human-readable report: on standard output, or on standard error when
+/// standard output carries the JSON object.
+macro_rules! say {
+    ($json:expr, $($arg:tt)*) => {
+        if $json { eprintln!($($arg)*) } else { println!($($arg)*) }
+    };
+}
+
+fn row(
+    json: bool,
+    name: &str,
+    latency_s: Option<f64>,
+    batch_s: Option<f64>,
+    batch: usize,
+    note: &str,
+) {
     let ms = |v: Option<f64>| v.map_or("-".into(), |s| format!("{:9.2}", s * 1e3));
     let per_s = batch_s.map_or("-".into(), |s| format!("{:9.1}", batch as f64 / s));
-    println!("{name:<26} {:>12} {:>14} {note}", ms(latency_s), per_s);
+    say!(
+        json,
+        "{name:<26} {:>12} {:>14} {note}",
+        ms(latency_s),
+        per_s
+    );
+}
+
+/// Records a generator's B=1 milliseconds and B=--batch chunks per second under `key`.
+fn record(figures: &mut Map<String, Value>, key: &str, latency_s: f64, batch_s: f64, batch: usize) {
+    figures.insert(format!("{key}_b1_ms"), json!(latency_s * 1e3));
+    figures.insert(
+        format!("{key}_b{batch}_chunks_per_s"),
+        json!(batch as f64 / batch_s),
+    );
 }
 
 pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
@@ -148,7 +185,12 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         return profile_stage(&model, &one, usize::from(n) - 1, args.profile_s);
     }
     let many = inputs(&model, batch);
-    println!(
+    let js = args.json;
+    let mut figures = Map::new();
+    figures.insert("batch".into(), json!(batch));
+    figures.insert("repeats".into(), json!(args.repeats));
+    say!(
+        js,
         "generator: {} parameters, chunk {} frames; B = {batch} for throughput; median of {} \
          after {WARM_UP_S} s of warm-up",
         model.weights.parameter_count(),
@@ -156,9 +198,10 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         args.repeats
     );
     if let Some(load) = load_average() {
-        println!("load average (1, 5, 15 min): {load}");
+        say!(js, "load average (1, 5, 15 min): {load}");
     }
-    println!(
+    say!(
+        js,
         "{:<26} {:>12} {:>14}",
         "",
         "ms/chunk B=1",
@@ -191,7 +234,10 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                 "{DISPATCHES_PER_BATCH} dispatches per batch, on {} ({subgroups}, {weights})",
                 d.info.name
             );
+            record(&mut figures, "wgsl", latency, batch_s, batch);
+            figures.insert("wgsl_adapter".into(), json!(d.info.name));
             row(
+                js,
                 "WGSL generator (GPU)",
                 Some(latency),
                 Some(batch_s),
@@ -202,8 +248,33 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                 stage_times(&mut gpu1, &mut gpu_b, &one, &many, args.repeats)?;
             }
         }
-        Err(error) => println!("WGSL generator (GPU): skipped, {error}"),
+        Err(error) => say!(js, "WGSL generator (GPU): skipped, {error}"),
     }
+
+    // The fast CPU generator, one thread; B=--batch as one batched call.
+    let mut fast1 = FastGenerator::new(&model.weights, 1)?;
+    let mut fast_b = FastGenerator::new(&model.weights, batch)?;
+    let mut out1 = vec![0.0; fast1.output_len()];
+    let mut out_b = vec![0.0; batch * fast_b.output_len()];
+    warm_up(|| Ok(fast1.generate_into(&one, &mut out1)?))?;
+    let spread = timed_s(args.repeats, || Ok(fast1.generate_into(&one, &mut out1)?))?;
+    spreads.push(("fast CPU", spread));
+    warm_up(|| Ok(fast_b.generate_into(&many, &mut out_b)?))?;
+    let batch_s = median_s(
+        args.repeats,
+        || Ok(fast_b.generate_into(&many, &mut out_b)?),
+    )?;
+    record(&mut figures, "cpu_fast", spread.median, batch_s, batch);
+    figures.insert("cpu_fast_threads".into(), json!(1));
+    figures.insert("cpu_fast_backend".into(), json!(fast1.backend().name()));
+    row(
+        js,
+        "fast CPU (1 thread)",
+        Some(spread.median),
+        Some(batch_s),
+        batch,
+        fast1.backend().name(),
+    );
 
     let cpu = CpuGenerator::new(model.weights.clone());
     warm_up(|| Ok(cpu.forward(&one[0]).map(drop)?))?;
@@ -212,7 +283,9 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         many.iter().try_for_each(|i| cpu.forward(i).map(drop))?;
         Ok(())
     })?;
+    record(&mut figures, "cpu_reference", latency, batch_s, batch);
     row(
+        js,
         "CPU reference (1 thread)",
         Some(latency),
         Some(batch_s),
@@ -228,7 +301,10 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         match time_torch(&python, &manifest_path, batch, args.repeats) {
             Ok((spread, batch_s, threads)) => {
                 spreads.push(("PyTorch", spread));
+                record(&mut figures, "pytorch", spread.median, batch_s, batch);
+                figures.insert("pytorch_threads".into(), json!(threads));
                 row(
+                    js,
                     "PyTorch CPU (eval)",
                     Some(spread.median),
                     Some(batch_s),
@@ -236,7 +312,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                     &format!("{threads} threads"),
                 )
             }
-            Err(error) => println!("PyTorch CPU: skipped, {error:#}"),
+            Err(error) => say!(js, "PyTorch CPU: skipped, {error:#}"),
         }
     }
     if !spreads.is_empty() {
@@ -251,7 +327,8 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                 )
             })
             .collect();
-        println!(
+        say!(
+            js,
             "B=1 ms/chunk p10 / median / p90 of {} runs: {}",
             args.repeats,
             text.join("; ")
@@ -275,7 +352,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         model.manifest.chunk.hop_frames,
     );
     let smoothing = Smoothing::ZeroPhase { cutoff_hz: 2.5 };
-    let file_row = |name: &str, generator: &mut dyn ChunkGenerator| -> Result<()> {
+    let mut file_row = |key: &str, name: &str, generator: &mut dyn ChunkGenerator| -> Result<()> {
         let cpu_start = process_cpu_s();
         let s = median_s(FILE_REPEATS, || {
             synthesize(&model.manifest, &mut *generator, &features, &[0], smoothing)?;
@@ -285,12 +362,14 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
             (Some(a), Some(b)) => format!(", {:.2} s CPU", (b - a) / FILE_REPEATS as f64),
             _ => String::new(),
         };
-        println!(
+        say!(
+            js,
             "{name:<26} {:.3} s for a {:.0} s file ({chunks} chunks, {:.0}x real time{cpu})",
             s,
             args.file_s,
             args.file_s / s
         );
+        figures.insert(format!("file_{key}_s"), json!(s));
         Ok(())
     };
     if let Ok(d) = &device {
@@ -298,18 +377,33 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         gpu.run(&one)?;
         // Warm-up of the sequence path: its buffers are created on first use.
         synthesize(&model.manifest, &mut gpu, &features[..1], &[0], smoothing)?;
-        println!(
+        say!(
+            js,
             "whole file on the GPU as one chained sequence: {SEQUENCE_DISPATCHES_PER_SEGMENT} \
              dispatches up front per {SEQUENCE_SEGMENT_CHUNKS} chunks, \
              {SEQUENCE_DISPATCHES_PER_CHUNK} per chunk"
         );
-        file_row("whole file, GPU per chunk", &mut ChunkByChunk(&mut gpu))?;
-        file_row("whole file, GPU sequence", &mut gpu)?;
+        file_row(
+            "wgsl_per_chunk",
+            "whole file, GPU per chunk",
+            &mut ChunkByChunk(&mut gpu),
+        )?;
+        file_row("wgsl_sequence", "whole file, GPU sequence", &mut gpu)?;
     }
     file_row(
+        "cpu_fast",
+        "whole file, fast CPU",
+        &mut FastGenerator::new(&model.weights, 1)?,
+    )?;
+    file_row(
+        "cpu_reference",
         "whole file, CPU reference",
         &mut CpuGenerator::new(model.weights.clone()),
     )?;
+    figures.insert("file_audio_s".into(), json!(args.file_s));
+    if js {
+        println!("{}", Value::Object(figures));
+    }
     Ok(())
 }
 

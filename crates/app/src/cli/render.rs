@@ -233,7 +233,8 @@ fn speech_clip(path: &Path, args: &RenderArgs) -> Result<Clip> {
     use gesture_model::synth::{synthesize, Smoothing};
     let model = super::synth::load_model(args.model.as_deref())?;
     let features = super::synth::wav_features(path)?;
-    let (mut generator, backend) = super::synth::generator(&model, false, 1);
+    let (mut generator, backend) =
+        super::synth::generator(&model, super::synth::GeneratorChoice::Auto, 1)?;
     let smoothing = Smoothing::ZeroPhase {
         cutoff_hz: gesture_model::filter::DEFAULT_CUTOFF_HZ,
     };

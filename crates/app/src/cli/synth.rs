@@ -8,7 +8,7 @@ use gesture_gpu::{headless_device, GpuGenerator};
 use gesture_model::filter::DEFAULT_CUTOFF_HZ;
 use gesture_model::skeleton::MODEL_JOINTS;
 use gesture_model::synth::{synthesize, Pose, Smoothing};
-use gesture_model::{ChunkGenerator, CpuGenerator, Model};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
 use prosody::ProsodyConfig;
 
 /// Longest input accepted, in seconds.
@@ -17,7 +17,7 @@ const MAX_INPUT_S: f64 = 3600.0;
 /// Generate gestures for a WAV file.
 ///
 /// Extracts prosody, runs the generator chunk by chunk (on the GPU when an adapter is found,
-/// else on the CPU reference) and writes 20 fps motion: `.csv` (time and 36 rotation-vector
+/// else on the fast CPU generator) and writes 20 fps motion: `.csv` (time and 36 rotation-vector
 /// columns, radians), `.json` or `.bvh` (Takeuchi skeleton), chosen by the extension of
 /// `--out`. The same seed always gives the same motion.
 #[derive(Debug, Args)]
@@ -33,9 +33,12 @@ pub struct SynthArgs {
     /// Model manifest (`<name>.json` next to `<name>.safetensors`); default: the bundled model.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Use the CPU reference generator even when a GPU adapter exists.
+    /// Use the fast CPU generator even when a GPU adapter exists.
     #[arg(long)]
     pub cpu: bool,
+    /// Use the CPU reference generator (clarity first, several times slower; for checks).
+    #[arg(long)]
+    pub reference: bool,
     /// Cut-off of the zero-phase low-pass in Hz; 0 disables smoothing.
     #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
     pub cutoff_hz: f32,
@@ -73,22 +76,58 @@ pub fn load_model(path: Option<&Path>) -> Result<Model> {
     }
 }
 
-/// The GPU generator when an adapter exists (and `cpu` is not forced), else the CPU reference.
-pub fn generator(model: &Model, cpu: bool, max_batch: usize) -> (Box<dyn ChunkGenerator>, String) {
-    let reference =
-        || Box::new(CpuGenerator::new(model.weights.clone())) as Box<dyn ChunkGenerator>;
-    if cpu {
-        return (reference(), "CPU reference".into());
+/// Which generator a command runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GeneratorChoice {
+    /// The GPU generator when an adapter exists, else the fast CPU generator.
+    Auto,
+    /// The fast CPU generator.
+    Cpu,
+    /// The CPU reference (clarity first, slow): for checks.
+    Reference,
+}
+
+impl GeneratorChoice {
+    /// From the `--cpu` and `--reference` flags.
+    pub fn from_flags(cpu: bool, reference: bool) -> Self {
+        match (cpu, reference) {
+            (_, true) => Self::Reference,
+            (true, false) => Self::Cpu,
+            (false, false) => Self::Auto,
+        }
+    }
+}
+
+/// The generator `choice` names (see [`GeneratorChoice`]), with a description for reports.
+pub fn generator(
+    model: &Model,
+    choice: GeneratorChoice,
+    max_batch: usize,
+) -> Result<(Box<dyn ChunkGenerator>, String)> {
+    let fast = || -> Result<(Box<dyn ChunkGenerator>, String)> {
+        let generator = FastGenerator::new(&model.weights, max_batch)?;
+        let name = format!("fast CPU generator ({})", generator.backend().name());
+        Ok((Box::new(generator), name))
+    };
+    match choice {
+        GeneratorChoice::Reference => {
+            return Ok((
+                Box::new(CpuGenerator::new(model.weights.clone())),
+                "CPU reference".into(),
+            ))
+        }
+        GeneratorChoice::Cpu => return fast(),
+        GeneratorChoice::Auto => {}
     }
     let gpu = headless_device(false).and_then(|d| {
         let generator = GpuGenerator::new(&d.device, &d.queue, &model.weights, max_batch)?;
         Ok((generator, d.info.name))
     });
     match gpu {
-        Ok((generator, name)) => (Box::new(generator), format!("GPU ({name})")),
+        Ok((generator, name)) => Ok((Box::new(generator), format!("GPU ({name})"))),
         Err(error) => {
-            eprintln!("gesticulate: {error}; falling back to the CPU reference generator");
-            (reference(), "CPU reference".into())
+            eprintln!("gesticulate: {error}; falling back to the fast CPU generator");
+            fast()
         }
     }
 }
@@ -113,7 +152,11 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     }
     let model = load_model(args.model.as_deref())?;
     let features = wav_features(&args.input)?;
-    let (mut generator, backend) = generator(&model, args.cpu, 1);
+    let (mut generator, backend) = generator(
+        &model,
+        GeneratorChoice::from_flags(args.cpu, args.reference),
+        1,
+    )?;
     let smoothing = if args.cutoff_hz > 0.0 {
         Smoothing::ZeroPhase {
             cutoff_hz: args.cutoff_hz,

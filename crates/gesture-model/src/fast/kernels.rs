@@ -1,0 +1,245 @@
+//! The fast generator's kernels, generic over the SIMD backend: a cache-blocked GEMM over
+//! packed weights, the GRU gate update and LayerNorm.
+//!
+//! Every function here is `#[inline(always)]`: they must inline into the backend's
+//! `#[target_feature]` entry ([`super::simd::dispatch`]) to be compiled for its instruction
+//! set; an out-of-line copy would be compiled for the baseline target and call each intrinsic.
+
+use super::pack::{Packed, PANEL};
+use super::simd::{Simd, LANES};
+use crate::generator::LEAKY_SLOPE;
+use crate::weights::LAYER_NORM_EPS;
+
+/// Rows of `a` per cache block: 64 rows of up to 256 inputs (64 KiB) stay in L2 while every
+/// weight panel streams past them once.
+const BLOCK_ROWS: usize = 64;
+
+/// What a GEMM does with `a W^T`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Epilogue {
+    /// `c = a W^T + b`.
+    Bias,
+    /// `c = leaky(a W^T + b)`.
+    BiasLeaky,
+    /// `c += a W^T` (the packed bias is not used).
+    Accumulate,
+}
+
+/// The left operand of a GEMM: `rows` rows of a row-major matrix, `stride` values apart.
+#[derive(Debug, Clone, Copy)]
+pub struct Lhs<'a> {
+    pub data: &'a [f32],
+    pub stride: usize,
+    pub rows: usize,
+}
+
+impl<'a> Lhs<'a> {
+    pub fn new(data: &'a [f32], stride: usize, rows: usize) -> Self {
+        Self { data, stride, rows }
+    }
+}
+
+/// `c (a.rows x w.out_dim) ∘= a (a.rows x w.in_dim) W^T`, per `epilogue`.
+///
+/// `c` holds rows of `c_stride` values, which must cover `w.out_dim`; only the first
+/// `w.out_dim` columns of each row are written.
+#[inline(always)]
+pub fn gemm<S: Simd>(
+    s: S,
+    a: Lhs<'_>,
+    w: &Packed,
+    c: &mut [f32],
+    c_stride: usize,
+    epilogue: Epilogue,
+) {
+    let Lhs {
+        data: a,
+        stride: a_stride,
+        rows,
+    } = a;
+    debug_assert!(c_stride >= w.out_dim && a_stride >= w.in_dim);
+    let mut block = 0;
+    while block < rows {
+        let block_rows = (rows - block).min(BLOCK_ROWS);
+        for p in 0..w.panel_count() {
+            let panel = w.panel(p);
+            let bias = &w.bias[p * PANEL..(p + 1) * PANEL];
+            let col = p * PANEL;
+            let width = (w.out_dim - col).min(PANEL);
+            let mut r = block;
+            while r < block + block_rows {
+                let left = block + block_rows - r;
+                let taken = if S::MR >= 4 && left >= 4 {
+                    tile::<S, 4>(
+                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
+                    );
+                    4
+                } else if left >= 2 {
+                    tile::<S, 2>(
+                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
+                    );
+                    2
+                } else {
+                    tile::<S, 1>(
+                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
+                    );
+                    1
+                };
+                r += taken;
+            }
+        }
+        block += block_rows;
+    }
+}
+
+/// The microkernel: `MR` rows from `row` on times one panel, `MR x 2` vector accumulators.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn tile<S: Simd, const MR: usize>(
+    s: S,
+    a: &[f32],
+    a_stride: usize,
+    row: usize,
+    k: usize,
+    panel: &[f32],
+    bias: &[f32],
+    c: &mut [f32],
+    c_stride: usize,
+    col: usize,
+    width: usize,
+    epilogue: Epilogue,
+) {
+    let a_rows: [&[f32]; MR] =
+        std::array::from_fn(|i| &a[(row + i) * a_stride..(row + i) * a_stride + k]);
+    let mut acc = [[s.splat(0.0); 2]; MR];
+    for (kk, b) in panel.chunks_exact(PANEL).enumerate().take(k) {
+        let b0 = s.load(b);
+        let b1 = s.load(&b[LANES..]);
+        for i in 0..MR {
+            let av = s.splat(a_rows[i][kk]);
+            acc[i][0] = s.mul_add(av, b0, acc[i][0]);
+            acc[i][1] = s.mul_add(av, b1, acc[i][1]);
+        }
+    }
+    let (b0, b1) = (s.load(bias), s.load(&bias[LANES..]));
+    let slope = s.splat(LEAKY_SLOPE);
+    let full = width == PANEL;
+    for (i, acc) in acc.iter().enumerate() {
+        let out = &mut c[(row + i) * c_stride + col..];
+        let mut tmp = [0.0f32; PANEL];
+        let mut v = *acc;
+        match epilogue {
+            Epilogue::Bias | Epilogue::BiasLeaky => {
+                v = [s.add(v[0], b0), s.add(v[1], b1)];
+                if epilogue == Epilogue::BiasLeaky {
+                    v = [
+                        s.max(v[0], s.mul(v[0], slope)),
+                        s.max(v[1], s.mul(v[1], slope)),
+                    ];
+                }
+            }
+            Epilogue::Accumulate => {
+                let old = if full {
+                    [s.load(out), s.load(&out[LANES..])]
+                } else {
+                    tmp[..width].copy_from_slice(&out[..width]);
+                    [s.load(&tmp), s.load(&tmp[LANES..])]
+                };
+                v = [s.add(v[0], old[0]), s.add(v[1], old[1])];
+            }
+        }
+        if full {
+            s.store(v[0], out);
+            s.store(v[1], &mut out[LANES..]);
+        } else {
+            s.store(v[0], &mut tmp);
+            s.store(v[1], &mut tmp[LANES..]);
+            out[..width].copy_from_slice(&tmp[..width]);
+        }
+    }
+}
+
+/// `LANES` values of `x` from `at` (zero past its end).
+#[inline(always)]
+fn load_tail<S: Simd>(s: S, x: &[f32], at: usize) -> S::V {
+    if at + LANES <= x.len() {
+        s.load(&x[at..])
+    } else {
+        let mut tmp = [0.0f32; LANES];
+        tmp[..x.len() - at].copy_from_slice(&x[at..]);
+        s.load(&tmp)
+    }
+}
+
+#[inline(always)]
+fn store_tail<S: Simd>(s: S, v: S::V, x: &mut [f32], at: usize) {
+    if at + LANES <= x.len() {
+        s.store(v, &mut x[at..]);
+    } else {
+        let mut tmp = [0.0f32; LANES];
+        s.store(v, &mut tmp);
+        let n = x.len() - at;
+        x[at..].copy_from_slice(&tmp[..n]);
+    }
+}
+
+/// One GRU step for one sequence (PyTorch's gates, r z n):
+/// `h = (1 - z) n + z h` with `r = σ(gi_r + gh_r)`, `z = σ(gi_z + gh_z)`,
+/// `n = tanh(gi_n + r gh_n)`. `gi`, `gh` hold the three gates' `h.len()` values one after the
+/// other, biases included.
+#[inline(always)]
+pub fn gru_gates<S: Simd>(s: S, gi: &[f32], gh: &[f32], h: &mut [f32]) {
+    let hidden = h.len();
+    let (gi_r, gi_z, gi_n) = (
+        &gi[..hidden],
+        &gi[hidden..2 * hidden],
+        &gi[2 * hidden..3 * hidden],
+    );
+    let (gh_r, gh_z, gh_n) = (
+        &gh[..hidden],
+        &gh[hidden..2 * hidden],
+        &gh[2 * hidden..3 * hidden],
+    );
+    let mut j = 0;
+    while j < hidden {
+        let r = s.sigmoid(s.add(load_tail(s, gi_r, j), load_tail(s, gh_r, j)));
+        let z = s.sigmoid(s.add(load_tail(s, gi_z, j), load_tail(s, gh_z, j)));
+        let n = s.tanh(s.mul_add(r, load_tail(s, gh_n, j), load_tail(s, gi_n, j)));
+        let old = load_tail(s, h, j);
+        store_tail(s, s.mul_add(z, s.sub(old, n), n), h, j);
+        j += LANES;
+    }
+}
+
+/// `y += x`, elementwise.
+#[inline(always)]
+pub fn add_assign<S: Simd>(s: S, y: &mut [f32], x: &[f32]) {
+    let mut j = 0;
+    while j < y.len() {
+        let v = s.add(load_tail(s, y, j), load_tail(s, x, j));
+        store_tail(s, v, y, j);
+        j += LANES;
+    }
+}
+
+/// LayerNorm over one whole `(frames, hidden)` block with per-element `gamma`, `beta`. The
+/// statistics are summed in f64, as the reference does, so long blocks lose no precision.
+#[inline(always)]
+pub fn layer_norm<S: Simd>(s: S, block: &mut [f32], gamma: &[f32], beta: &[f32]) {
+    let n = block.len() as f64;
+    let mean = block.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let var = block
+        .iter()
+        .map(|&v| (f64::from(v) - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let inv_std = s.splat((1.0 / (var + f64::from(LAYER_NORM_EPS)).sqrt()) as f32);
+    let mean = s.splat(mean as f32);
+    let mut j = 0;
+    while j < block.len() {
+        let v = s.mul(s.sub(load_tail(s, block, j), mean), inv_std);
+        let v = s.mul_add(v, load_tail(s, gamma, j), load_tail(s, beta, j));
+        store_tail(s, v, block, j);
+        j += LANES;
+    }
+}

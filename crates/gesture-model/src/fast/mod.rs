@@ -1,0 +1,474 @@
+//! The fast CPU generator: the same model as the reference [`crate::CpuGenerator`], shaped for
+//! the CPU and batched over chunks.
+//!
+//! The reference runs one chunk at a time with scalar dot products over `Vec<Vec<f32>>`; it is
+//! the readable ground truth. This one computes the same function (to within float rounding:
+//! the tests hold it to 1e-5 of the reference) for the page and the CLI:
+//! - every dense layer and every GRU input projection is one matrix product over all frames of
+//!   all chunks in the batch, against weights packed once at load ([`pack`]) and walked by a
+//!   cache-blocked SIMD microkernel ([`kernels::gemm`]);
+//! - GRU-1's input is `[audio, noise, seed]`: the noise columns are projected once per chunk
+//!   and the seed columns only for the seed frames (the seed poses are zero after them), so the
+//!   per-frame product covers the audio columns alone;
+//! - the recurrence is, per time step, one product of the batch's states with the packed
+//!   `W_hh` of all three gates, then a fused gate update over contiguous rows;
+//! - LayerNorm and the output MLP run over contiguous rows.
+//!
+//! All buffers are allocated in [`FastGenerator::new`] for `max_batch` chunks; larger requests
+//! run in slices of that size. [`FastGenerator::generate_into`] allocates nothing.
+//! The instruction set is chosen at construction ([`simd::Backend::best`]): AVX2 + FMA on
+//! x86-64 CPUs that have them, simd128 in wasm builds with that target feature, else portable
+//! Rust.
+
+mod kernels;
+mod pack;
+pub mod simd;
+
+use kernels::{add_assign, gemm, gru_gates, layer_norm, Epilogue, Lhs};
+use pack::{Packed, PANEL};
+use simd::{dispatch, Backend, Kernel, Simd};
+
+use crate::error::ModelError;
+use crate::generator::{check_parts, next_seed, ChunkGenerator, ChunkInput, SequenceChunk};
+use crate::manifest::Architecture;
+use crate::weights::{BiGru, GeneratorWeights, LayerNorm};
+
+/// One GRU layer, packed: the input projection of both directions side by side, and each
+/// direction's recurrent weights.
+#[derive(Debug, Clone)]
+struct PackedGru {
+    /// `W_hh` and `b_hh` of the forward and reverse directions (`3H` outputs each).
+    hh: [Packed; 2],
+}
+
+/// The weights in the layout the kernels read.
+#[derive(Debug, Clone)]
+struct PackedWeights {
+    audio1: Packed,
+    audio2: Packed,
+    noise1: Packed,
+    noise2: Packed,
+    /// GRU-1's audio columns, both directions, no bias.
+    gru1_audio: Packed,
+    /// GRU-1's noise columns, both directions, with both `b_ih` (added once per chunk).
+    gru1_noise: Packed,
+    /// GRU-1's seed-pose columns, both directions, no bias.
+    gru1_seed: Packed,
+    gru1: PackedGru,
+    norm1: LayerNorm,
+    /// GRU-2's input projection, both directions, with `b_ih`.
+    gru2_ih: Packed,
+    gru2: PackedGru,
+    norm2: LayerNorm,
+    out1: Packed,
+    out2: Packed,
+}
+
+/// Values per row of the input projections: each direction's `3H` gates, padded to a panel.
+fn gate_stride(hidden: usize) -> usize {
+    (3 * hidden).div_ceil(PANEL) * PANEL
+}
+
+impl PackedWeights {
+    fn new(w: &GeneratorWeights) -> Self {
+        let a = &w.arch;
+        let linear =
+            |l: &crate::weights::Linear| Packed::layer(&l.weight, l.out_dim, l.in_dim, &l.bias);
+        let h = a.gru_hidden;
+        // GRU-1's input columns: audio features, then noise features, then seed poses.
+        let (audio_cols, noise_cols, seed_cols) = (
+            0..a.audio_out,
+            a.audio_out..a.audio_out + a.noise_out,
+            a.audio_out + a.noise_out..a.gru_input(),
+        );
+        let both = |gru: &BiGru, cols: std::ops::Range<usize>, bias: bool| {
+            Packed::concat(&[&gru.forward, &gru.reverse].map(|d| {
+                Packed::from_rows(
+                    &d.w_ih,
+                    3 * h,
+                    gru.input,
+                    cols.clone(),
+                    bias.then_some(d.b_ih.as_slice()),
+                )
+            }))
+        };
+        let recurrent = |gru: &BiGru| PackedGru {
+            hh: [&gru.forward, &gru.reverse].map(|d| Packed::layer(&d.w_hh, 3 * h, h, &d.b_hh)),
+        };
+        Self {
+            audio1: linear(&w.audio1),
+            audio2: linear(&w.audio2),
+            noise1: linear(&w.noise1),
+            noise2: linear(&w.noise2),
+            gru1_audio: both(&w.gru1, audio_cols, false),
+            gru1_noise: both(&w.gru1, noise_cols, true),
+            gru1_seed: both(&w.gru1, seed_cols, false),
+            gru1: recurrent(&w.gru1),
+            norm1: w.norm1.clone(),
+            gru2_ih: both(&w.gru2, 0..h, true),
+            gru2: recurrent(&w.gru2),
+            norm2: w.norm2.clone(),
+            out1: linear(&w.out1),
+            out2: linear(&w.out2),
+        }
+    }
+}
+
+/// Every intermediate of one batch, allocated once for `max_batch` chunks (row-major, one row
+/// per frame or per chunk).
+#[derive(Debug, Clone)]
+struct Scratch {
+    audio: Vec<f32>,
+    z: Vec<f32>,
+    /// The seed frames' poses only (`seed_frames` rows per chunk).
+    seed: Vec<f32>,
+    audio_hidden: Vec<f32>,
+    audio_out: Vec<f32>,
+    noise_hidden: Vec<f32>,
+    noise_out: Vec<f32>,
+    /// GRU-1's per-chunk noise term (with `b_ih`), both directions.
+    noise_proj: Vec<f32>,
+    /// A GRU layer's input projections, both directions: `2 x gate_stride` per frame.
+    gates_in: Vec<f32>,
+    /// One step's recurrent projections: `gate_stride` per chunk.
+    gates_h: Vec<f32>,
+    /// One direction's state: `H` per chunk.
+    state: Vec<f32>,
+    /// A GRU layer's output (directions summed): `H` per frame.
+    hidden: Vec<f32>,
+    out_hidden: Vec<f32>,
+    out: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(a: &Architecture, chunks: usize) -> Self {
+        let rows = chunks * a.chunk_frames;
+        let g = gate_stride(a.gru_hidden);
+        Self {
+            audio: vec![0.0; rows * a.audio_dim],
+            z: vec![0.0; chunks * a.noise_dim],
+            seed: vec![0.0; chunks * a.seed_frames * a.pose_dim],
+            audio_hidden: vec![0.0; rows * a.audio_hidden],
+            audio_out: vec![0.0; rows * a.audio_out],
+            noise_hidden: vec![0.0; chunks * a.noise_hidden],
+            noise_out: vec![0.0; chunks * a.noise_out],
+            noise_proj: vec![0.0; chunks * 2 * g],
+            gates_in: vec![0.0; rows * 2 * g],
+            gates_h: vec![0.0; chunks * g],
+            state: vec![0.0; chunks * a.gru_hidden],
+            hidden: vec![0.0; rows * a.gru_hidden],
+            out_hidden: vec![0.0; rows * a.out_hidden],
+            out: vec![0.0; rows * a.pose_dim],
+        }
+    }
+}
+
+/// The fast CPU generator (see the module docs).
+#[derive(Debug, Clone)]
+pub struct FastGenerator {
+    arch: Architecture,
+    backend: Backend,
+    max_batch: usize,
+    weights: PackedWeights,
+    scratch: Scratch,
+}
+
+impl FastGenerator {
+    /// Packs `weights` and allocates buffers for batches of up to `max_batch` chunks, on the
+    /// fastest backend this machine has.
+    pub fn new(weights: &GeneratorWeights, max_batch: usize) -> Result<Self, ModelError> {
+        Self::with_backend(weights, max_batch, Backend::best())
+    }
+
+    /// As [`FastGenerator::new`], on a given backend (an error when this machine or build
+    /// cannot run it).
+    pub fn with_backend(
+        weights: &GeneratorWeights,
+        max_batch: usize,
+        backend: Backend,
+    ) -> Result<Self, ModelError> {
+        if max_batch == 0 {
+            return Err(ModelError::input("max_batch", "must be at least 1"));
+        }
+        if !backend.is_available() {
+            return Err(ModelError::input(
+                "backend",
+                format!(
+                    "{} is not available on this machine or build",
+                    backend.name()
+                ),
+            ));
+        }
+        Ok(Self {
+            arch: weights.arch,
+            backend,
+            max_batch,
+            weights: PackedWeights::new(weights),
+            scratch: Scratch::new(&weights.arch, max_batch),
+        })
+    }
+
+    /// The instruction set in use.
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// Chunks per internal batch.
+    pub fn max_batch(&self) -> usize {
+        self.max_batch
+    }
+
+    /// Values of one chunk's output (`frames x pose_dim`).
+    pub fn output_len(&self) -> usize {
+        self.arch.chunk_frames * self.arch.pose_dim
+    }
+
+    /// Writes the outputs of `inputs` one after the other into `out`
+    /// (`inputs.len() x frames x pose_dim`), without allocating. Every input is checked
+    /// before any is run.
+    pub fn generate_into(
+        &mut self,
+        inputs: &[ChunkInput],
+        out: &mut [f32],
+    ) -> Result<(), ModelError> {
+        let len = self.output_len();
+        if out.len() != inputs.len() * len {
+            return Err(ModelError::input(
+                "output buffer",
+                format!("has {} values, want {}", out.len(), inputs.len() * len),
+            ));
+        }
+        for input in inputs {
+            check_parts(&self.arch, &input.audio, &input.z, &input.seed)?;
+        }
+        for (batch, out) in inputs
+            .chunks(self.max_batch)
+            .zip(out.chunks_mut(self.max_batch * len))
+        {
+            for (slot, input) in batch.iter().enumerate() {
+                self.stage(slot, &input.audio, &input.z, &input.seed);
+            }
+            self.run(batch.len());
+            out.copy_from_slice(&self.scratch.out[..batch.len() * len]);
+        }
+        Ok(())
+    }
+
+    /// Copies one chunk's (checked) inputs into batch slot `slot`.
+    fn stage(&mut self, slot: usize, audio: &[f32], z: &[f32], seed: &[f32]) {
+        let a = &self.arch;
+        let s = &mut self.scratch;
+        s.audio[slot * audio.len()..(slot + 1) * audio.len()].copy_from_slice(audio);
+        s.z[slot * z.len()..(slot + 1) * z.len()].copy_from_slice(z);
+        let seeded = a.seed_frames * a.pose_dim;
+        s.seed[slot * seeded..(slot + 1) * seeded].copy_from_slice(&seed[..seeded]);
+    }
+
+    /// Runs the first `chunks` staged slots; the poses land in `scratch.out`.
+    fn run(&mut self, chunks: usize) {
+        dispatch(
+            self.backend,
+            Forward {
+                a: &self.arch,
+                w: &self.weights,
+                s: &mut self.scratch,
+                chunks,
+            },
+        );
+    }
+}
+
+impl ChunkGenerator for FastGenerator {
+    fn generate(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, ModelError> {
+        let len = self.output_len();
+        let mut flat = vec![0.0; inputs.len() * len];
+        self.generate_into(inputs, &mut flat)?;
+        Ok(flat.chunks_exact(len).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Chunk by chunk (each seed is the previous output), staging straight from `chunks`.
+    fn generate_sequence(
+        &mut self,
+        first_seed: &[f32],
+        chunks: &[SequenceChunk],
+        seed_frames: usize,
+    ) -> Result<Vec<Vec<f32>>, ModelError> {
+        for chunk in chunks {
+            check_parts(&self.arch, &chunk.audio, &chunk.z, first_seed)?;
+        }
+        let mut seed = first_seed.to_vec();
+        let mut outputs = Vec::with_capacity(chunks.len());
+        let len = self.output_len();
+        for chunk in chunks {
+            self.stage(0, &chunk.audio, &chunk.z, &seed);
+            self.run(1);
+            let out = self.scratch.out[..len].to_vec();
+            next_seed(&out, &mut seed, seed_frames);
+            outputs.push(out);
+        }
+        Ok(outputs)
+    }
+}
+
+/// One batch through the whole model, generic over the backend.
+struct Forward<'a> {
+    a: &'a Architecture,
+    w: &'a PackedWeights,
+    s: &'a mut Scratch,
+    chunks: usize,
+}
+
+impl Kernel for Forward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<S: Simd>(self, simd: S) {
+        let Forward { a, w, s, chunks } = self;
+        let frames = a.chunk_frames;
+        let rows = chunks * frames;
+        let g = gate_stride(a.gru_hidden);
+        let h = a.gru_hidden;
+
+        // Input MLPs.
+        gemm(
+            simd,
+            Lhs::new(&s.audio, a.audio_dim, rows),
+            &w.audio1,
+            &mut s.audio_hidden,
+            a.audio_hidden,
+            Epilogue::BiasLeaky,
+        );
+        gemm(
+            simd,
+            Lhs::new(&s.audio_hidden, a.audio_hidden, rows),
+            &w.audio2,
+            &mut s.audio_out,
+            a.audio_out,
+            Epilogue::BiasLeaky,
+        );
+        gemm(
+            simd,
+            Lhs::new(&s.z, a.noise_dim, chunks),
+            &w.noise1,
+            &mut s.noise_hidden,
+            a.noise_hidden,
+            Epilogue::BiasLeaky,
+        );
+        gemm(
+            simd,
+            Lhs::new(&s.noise_hidden, a.noise_hidden, chunks),
+            &w.noise2,
+            &mut s.noise_out,
+            a.noise_out,
+            Epilogue::BiasLeaky,
+        );
+
+        // GRU-1's input projection: per-chunk noise term and bias, the audio columns over all
+        // frames, the seed columns over the seed frames.
+        gemm(
+            simd,
+            Lhs::new(&s.noise_out, a.noise_out, chunks),
+            &w.gru1_noise,
+            &mut s.noise_proj,
+            2 * g,
+            Epilogue::Bias,
+        );
+        for c in 0..chunks {
+            let term = &s.noise_proj[c * 2 * g..(c + 1) * 2 * g];
+            for row in
+                s.gates_in[c * frames * 2 * g..(c + 1) * frames * 2 * g].chunks_exact_mut(2 * g)
+            {
+                row.copy_from_slice(term);
+            }
+        }
+        gemm(
+            simd,
+            Lhs::new(&s.audio_out, a.audio_out, rows),
+            &w.gru1_audio,
+            &mut s.gates_in,
+            2 * g,
+            Epilogue::Accumulate,
+        );
+        let seeded = a.seed_frames * a.pose_dim;
+        for c in 0..chunks {
+            gemm(
+                simd,
+                Lhs::new(&s.seed[c * seeded..], a.pose_dim, a.seed_frames),
+                &w.gru1_seed,
+                &mut s.gates_in[c * frames * 2 * g..],
+                2 * g,
+                Epilogue::Accumulate,
+            );
+        }
+        recurrence(simd, a, &w.gru1, s, chunks);
+        for c in 0..chunks {
+            let block = &mut s.hidden[c * frames * h..(c + 1) * frames * h];
+            layer_norm(simd, block, &w.norm1.gamma, &w.norm1.beta);
+        }
+
+        // GRU-2.
+        gemm(
+            simd,
+            Lhs::new(&s.hidden, h, rows),
+            &w.gru2_ih,
+            &mut s.gates_in,
+            2 * g,
+            Epilogue::Bias,
+        );
+        recurrence(simd, a, &w.gru2, s, chunks);
+        for c in 0..chunks {
+            let block = &mut s.hidden[c * frames * h..(c + 1) * frames * h];
+            layer_norm(simd, block, &w.norm2.gamma, &w.norm2.beta);
+        }
+
+        // Output MLP.
+        gemm(
+            simd,
+            Lhs::new(&s.hidden, h, rows),
+            &w.out1,
+            &mut s.out_hidden,
+            a.out_hidden,
+            Epilogue::BiasLeaky,
+        );
+        gemm(
+            simd,
+            Lhs::new(&s.out_hidden, a.out_hidden, rows),
+            &w.out2,
+            &mut s.out,
+            a.pose_dim,
+            Epilogue::Bias,
+        );
+    }
+}
+
+/// Both directions of one GRU layer over `s.gates_in`, summed into `s.hidden`.
+#[inline(always)]
+fn recurrence<S: Simd>(simd: S, a: &Architecture, gru: &PackedGru, s: &mut Scratch, chunks: usize) {
+    let (frames, h, g) = (a.chunk_frames, a.gru_hidden, gate_stride(a.gru_hidden));
+    for (dir, hh) in gru.hh.iter().enumerate() {
+        s.state[..chunks * h].fill(0.0);
+        for step in 0..frames {
+            let t = if dir == 0 { step } else { frames - 1 - step };
+            gemm(
+                simd,
+                Lhs::new(&s.state, h, chunks),
+                hh,
+                &mut s.gates_h,
+                g,
+                Epilogue::Bias,
+            );
+            for c in 0..chunks {
+                let row = c * frames + t;
+                let gi = &s.gates_in[row * 2 * g + dir * g..][..3 * h];
+                let state = &mut s.state[c * h..(c + 1) * h];
+                gru_gates(simd, gi, &s.gates_h[c * g..][..3 * h], state);
+                let out = &mut s.hidden[row * h..(row + 1) * h];
+                if dir == 0 {
+                    out.copy_from_slice(state);
+                } else {
+                    add_assign(simd, out, state);
+                }
+            }
+        }
+    }
+}

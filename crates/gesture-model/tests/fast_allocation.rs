@@ -1,0 +1,66 @@
+//! The fast generator allocates everything at construction: `generate_into` allocates nothing.
+#![allow(unsafe_code)] // A counting global allocator needs `unsafe impl GlobalAlloc`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use gesture_model::noise::chunk_noise;
+use gesture_model::{ChunkInput, FastGenerator, Model};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards every call to the system allocator unchanged; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn generate_into_does_not_allocate() {
+    let model = Model::bundled().expect("bundled model loads");
+    let a = model.manifest.architecture;
+    let inputs: Vec<ChunkInput> = (0..5u64)
+        .map(|k| {
+            let mut seed = chunk_noise(3, k, a.chunk_frames * a.pose_dim);
+            seed[a.seed_frames * a.pose_dim..].fill(0.0);
+            ChunkInput {
+                audio: chunk_noise(1, k, a.chunk_frames * a.audio_dim),
+                z: chunk_noise(2, k, a.noise_dim),
+                seed,
+            }
+        })
+        .collect();
+    // A batch of 2 runs the 5 chunks in three slices, the last one partial.
+    let mut fast = FastGenerator::new(&model.weights, 2).expect("fast generator");
+    let mut out = vec![0.0; inputs.len() * fast.output_len()];
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    let result = fast.generate_into(&inputs, &mut out);
+    COUNTING.store(false, Ordering::SeqCst);
+    result.expect("valid inputs");
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst),
+        0,
+        "generate_into allocated"
+    );
+    assert!(out.iter().all(|v| v.is_finite()) && out.iter().any(|&v| v != 0.0));
+}

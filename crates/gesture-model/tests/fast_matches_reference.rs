@@ -1,0 +1,212 @@
+//! The fast CPU generator computes what the reference computes, on every backend this machine
+//! can run: the golden inputs, random batches of 1, 3 and 16 chunks, and a 70-chunk sequence.
+
+use std::path::PathBuf;
+
+use gesture_model::fast::simd::Backend;
+use gesture_model::golden::Golden;
+use gesture_model::noise::chunk_noise;
+use gesture_model::{
+    ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, SequenceChunk,
+};
+
+/// Largest allowed difference from the reference, in normalised units, per element.
+const REFERENCE_TOLERANCE: f32 = 1e-5;
+/// Largest allowed difference from PyTorch (the golden outputs), as for the reference.
+const GOLDEN_TOLERANCE: f32 = 1e-4;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn models() -> Vec<(&'static str, Model)> {
+    vec![
+        ("bundled", Model::bundled().expect("bundled model loads")),
+        (
+            "tiny",
+            Model::load(&data("tiny.json")).expect("tiny model loads"),
+        ),
+    ]
+}
+
+/// The backends to check: always the portable one, plus the SIMD one this machine has.
+fn backends() -> Vec<Backend> {
+    let mut out = vec![Backend::Portable];
+    if Backend::best() != Backend::Portable {
+        out.push(Backend::best());
+    }
+    out
+}
+
+fn random_inputs(model: &Model, count: usize, salt: u64) -> Vec<ChunkInput> {
+    let a = model.manifest.architecture;
+    (0..count as u64)
+        .map(|k| {
+            let mut seed = chunk_noise(salt + 3, k, a.chunk_frames * a.pose_dim);
+            seed[a.seed_frames * a.pose_dim..].fill(0.0);
+            ChunkInput {
+                audio: chunk_noise(salt + 1, k, a.chunk_frames * a.audio_dim),
+                z: chunk_noise(salt + 2, k, a.noise_dim),
+                seed,
+            }
+        })
+        .collect()
+}
+
+fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn fast_matches_reference_on_random_batches() {
+    for (name, model) in models() {
+        let mut reference = CpuGenerator::new(model.weights.clone());
+        for backend in backends() {
+            for batch in [1, 3, 16] {
+                let inputs = random_inputs(&model, batch, 10 * batch as u64);
+                let want = reference.generate(&inputs).expect("valid inputs");
+                // A smaller internal batch than the request exercises the slicing too.
+                for max_batch in [batch, 2] {
+                    let mut fast = FastGenerator::with_backend(&model.weights, max_batch, backend)
+                        .expect("backend available");
+                    let got = fast.generate(&inputs).expect("valid inputs");
+                    let diff = max_abs_diff(&got, &want);
+                    eprintln!(
+                        "{name} {} B={batch} max_batch={max_batch}: {diff:e}",
+                        backend.name()
+                    );
+                    assert!(
+                        diff <= REFERENCE_TOLERANCE,
+                        "{name} on {}, B={batch}: {diff} from the reference",
+                        backend.name()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fast_matches_reference_on_the_golden_inputs() {
+    for (name, golden_file) in [
+        ("bundled", "default.golden.safetensors"),
+        ("tiny", "tiny.golden.safetensors"),
+    ] {
+        let model = models()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .expect("model")
+            .1;
+        let golden = Golden::from_bytes(&std::fs::read(data(golden_file)).expect("golden present"))
+            .expect("golden parses");
+        let want = CpuGenerator::new(model.weights.clone())
+            .generate(&golden.inputs)
+            .expect("golden inputs are valid");
+        for backend in backends() {
+            let mut fast =
+                FastGenerator::with_backend(&model.weights, golden.inputs.len(), backend)
+                    .expect("backend available");
+            let got = fast
+                .generate(&golden.inputs)
+                .expect("golden inputs are valid");
+            let diff = max_abs_diff(&got, &want);
+            let torch = max_abs_diff(&got, &golden.outputs);
+            eprintln!(
+                "{name} golden on {}: {diff:e} from the reference, {torch:e} from PyTorch",
+                backend.name()
+            );
+            assert!(
+                diff <= REFERENCE_TOLERANCE,
+                "{name} on {}: {diff}",
+                backend.name()
+            );
+            assert!(
+                torch <= GOLDEN_TOLERANCE,
+                "{name} on {}: {torch} from PyTorch",
+                backend.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn fast_matches_reference_over_a_70_chunk_sequence() {
+    let model = Model::bundled().expect("bundled model loads");
+    let a = model.manifest.architecture;
+    let chunks: Vec<SequenceChunk> = random_inputs(&model, 70, 100)
+        .into_iter()
+        .map(|i| SequenceChunk {
+            audio: i.audio,
+            z: i.z,
+        })
+        .collect();
+    let mut first_seed = chunk_noise(7, 0, a.chunk_frames * a.pose_dim);
+    first_seed[a.seed_frames * a.pose_dim..].fill(0.0);
+    let want = CpuGenerator::new(model.weights.clone())
+        .generate_sequence(&first_seed, &chunks, a.seed_frames)
+        .expect("valid sequence");
+    for backend in backends() {
+        let mut fast =
+            FastGenerator::with_backend(&model.weights, 1, backend).expect("backend available");
+        let got = fast
+            .generate_sequence(&first_seed, &chunks, a.seed_frames)
+            .expect("valid sequence");
+        let diff = max_abs_diff(&got, &want);
+        eprintln!("70-chunk sequence on {}: {diff:e}", backend.name());
+        assert!(
+            diff <= REFERENCE_TOLERANCE,
+            "{}: {diff} over the sequence",
+            backend.name()
+        );
+    }
+}
+
+#[test]
+fn fast_generator_rejects_bad_input_like_the_reference() {
+    let model = Model::bundled().expect("bundled model loads");
+    let mut fast = FastGenerator::new(&model.weights, 4).expect("fast generator");
+    let good = random_inputs(&model, 2, 0);
+    let mut nan = good.clone();
+    nan[1].audio[5] = f32::NAN;
+    let err = fast.generate(&nan).expect_err("NaN is refused");
+    assert!(err.to_string().contains("audio"), "{err}");
+    let mut short = good.clone();
+    short[0].z.pop();
+    assert!(fast.generate(&short).is_err());
+    let mut late_seed = good.clone();
+    late_seed[0].seed[20 * 36] = 1.0;
+    assert!(fast.generate(&late_seed).is_err());
+    let mut out = vec![0.0; 3];
+    assert!(fast.generate_into(&good, &mut out).is_err());
+    assert!(FastGenerator::new(&model.weights, 0).is_err());
+    // After the errors, the generator still computes the right thing.
+    let want = CpuGenerator::new(model.weights.clone())
+        .generate(&good)
+        .expect("valid");
+    let got = fast.generate(&good).expect("valid");
+    assert!(max_abs_diff(&got, &want) <= REFERENCE_TOLERANCE);
+}
+
+#[test]
+fn fast_check_detects_a_perturbed_weight() {
+    // Guards the comparison: a changed recurrent weight in the reference must show.
+    let model = Model::bundled().expect("bundled model loads");
+    let inputs = random_inputs(&model, 1, 5);
+    let mut weights = model.weights.clone();
+    weights.gru2.reverse.w_hh[5] += 0.05;
+    let want = CpuGenerator::new(weights).generate(&inputs).expect("valid");
+    let got = FastGenerator::new(&model.weights, 1)
+        .expect("fast generator")
+        .generate(&inputs)
+        .expect("valid");
+    assert!(max_abs_diff(&got, &want) > REFERENCE_TOLERANCE);
+}
