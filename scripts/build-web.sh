@@ -60,10 +60,11 @@ if [ -n "$WASM_OPT_BIN" ]; then
   if [ -f "$CACHED" ]; then
     say "$WASM_OPT_ID -Oz: unchanged module, reusing $CACHED"
     cp "$CACHED" "$DIST/pkg/gesticulate_bg.wasm"
-  # The features rustc's wasm32 target emits by default, spelled out for wasm-opt.
+  # The features rustc's wasm32 target emits by default, spelled out for wasm-opt, and simd128
+  # (.cargo/config.toml).
   elif say "$WASM_OPT_ID -Oz" && "$WASM_OPT_BIN" -Oz \
     --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-    --enable-mutable-globals --enable-reference-types --enable-multivalue \
+    --enable-mutable-globals --enable-reference-types --enable-multivalue --enable-simd \
     "$DIST/pkg/gesticulate_bg.wasm" -o "$DIST/pkg/gesticulate_bg.opt.wasm"; then
     mv "$DIST/pkg/gesticulate_bg.opt.wasm" "$DIST/pkg/gesticulate_bg.wasm"
     rm -rf target/wasm-opt-cache

@@ -24,8 +24,11 @@ step "cargo test (workspace)"
 export GESTICULATE_REQUIRE_GPU="${GESTICULATE_REQUIRE_GPU:-1}"
 cargo test --workspace --locked
 
-step "wasm32 build"
+step "wasm32 build, the fast CPU generator in wasm (Node.js)"
 cargo build --locked --target wasm32-unknown-unknown -p prosody -p gesture-model -p bench-wasm
+wasm-bindgen --target nodejs --out-dir target/bench-wasm-pkg \
+  target/wasm32-unknown-unknown/debug/bench_wasm.wasm
+node --test crates/bench-wasm/tests/
 
 step "trainer: ruff"
 trainer/.venv/bin/ruff check trainer

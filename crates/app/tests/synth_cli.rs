@@ -71,7 +71,7 @@ fn gpu_and_cpu_give_the_same_motion() {
     let log = synth(&wav, &gpu, &["--seed", "3"]);
     synth(&wav, &cpu, &["--seed", "3", "--cpu"]);
     if log.contains("falling back") {
-        eprintln!("no GPU adapter: both runs used the CPU reference");
+        eprintln!("no GPU adapter: both runs used the fast CPU generator");
     }
     let (g, c) = (read_csv(&gpu), read_csv(&cpu));
     assert_eq!(g.len(), c.len());
@@ -82,6 +82,30 @@ fn gpu_and_cpu_give_the_same_motion() {
         .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
     // Radians after de-normalisation, chained over chunks through the seed poses.
     assert!(worst < 1e-3, "GPU and CPU motion differ by {worst} rad");
+}
+
+#[test]
+fn fast_cpu_and_reference_give_the_same_motion() {
+    let Some(wav) = speech("arctic_a0007.wav") else {
+        return;
+    };
+    let dir = temp_dir("synth", "reference");
+    let (fast, reference) = (dir.join("fast.csv"), dir.join("reference.csv"));
+    let fast_log = synth(&wav, &fast, &["--seed", "4", "--cpu"]);
+    let reference_log = synth(&wav, &reference, &["--seed", "4", "--reference"]);
+    assert!(fast_log.contains("fast CPU generator"), "{fast_log}");
+    assert!(reference_log.contains("CPU reference"), "{reference_log}");
+    let (f, r) = (read_csv(&fast), read_csv(&reference));
+    assert_eq!(f.len(), r.len());
+    let worst = f
+        .iter()
+        .flatten()
+        .zip(r.iter().flatten())
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        worst < 1e-4,
+        "fast and reference motion differ by {worst} rad"
+    );
 }
 
 #[test]

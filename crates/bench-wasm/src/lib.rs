@@ -1,9 +1,19 @@
-//! The prosody extractor as a wasm module, so its speed in wasm can be measured.
+//! The prosody extractor and the fast CPU generator as a wasm module, so that their speed and
+//! results in wasm can be checked under Node.js: the same code paths the browser runs.
 //!
-//! `gesticulate bench features` builds this crate for `wasm32-unknown-unknown`, binds it with
-//! `wasm-bindgen --target nodejs` and times [`extract_model_frames`] from
-//! `web/bench/prosody_bench.mjs` under Node.js: the same code path the browser runs.
+//! - `gesticulate bench features` builds this crate for `wasm32-unknown-unknown`, binds it with
+//!   `wasm-bindgen --target nodejs` and times [`extract_model_frames`] from
+//!   `web/bench/prosody_bench.mjs`;
+//! - `scripts/test.sh` runs `crates/bench-wasm/tests/fast_generator.test.mjs`, which checks
+//!   [`fast_generator_check`] (the fast generator against the reference, in wasm with simd128),
+//!   and `gesticulate bench generator --wasm` times [`time_fast_generator`].
 
+use gesture_model::fast::simd::Backend;
+use gesture_model::golden::Golden;
+use gesture_model::noise::chunk_noise;
+use gesture_model::{
+    ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, SequenceChunk,
+};
 use wasm_bindgen::prelude::*;
 
 /// Decodes a WAV file's bytes to mono samples.
@@ -27,4 +37,120 @@ pub fn extract_model_frames(samples: &[f32], sample_rate_hz: u32) -> Result<u32,
     let frames =
         prosody::extract_model_frames(samples, sample_rate_hz, &prosody::ProsodyConfig::default())?;
     Ok(frames.len() as u32)
+}
+
+/// Random normalised inputs for `count` chunks of `model` (the seed poses zero after the seed
+/// frames, as the model expects).
+fn random_inputs(model: &Model, count: usize, salt: u64) -> Vec<ChunkInput> {
+    let a = model.manifest.architecture;
+    (0..count as u64)
+        .map(|k| {
+            let mut seed = chunk_noise(salt + 3, k, a.chunk_frames * a.pose_dim);
+            seed[a.seed_frames * a.pose_dim..].fill(0.0);
+            ChunkInput {
+                audio: chunk_noise(salt + 1, k, a.chunk_frames * a.audio_dim),
+                z: chunk_noise(salt + 2, k, a.noise_dim),
+                seed,
+            }
+        })
+        .collect()
+}
+
+fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(
+            if a.len() == b.len() {
+                0.0
+            } else {
+                f32::INFINITY
+            },
+            f32::max,
+        )
+}
+
+/// The fast generator against the reference in this wasm build, on the bundled model: the
+/// golden inputs, random batches of 1, 3 and 16 chunks and a 70-chunk sequence. Returns a JSON
+/// object with the backend's name and the largest difference of each case (normalised units).
+#[wasm_bindgen]
+pub fn fast_generator_check() -> Result<String, JsError> {
+    let model = Model::bundled()?;
+    let a = model.manifest.architecture;
+    let mut reference = CpuGenerator::new(model.weights.clone());
+    let golden = Golden::from_bytes(include_bytes!(
+        "../../gesture-model/tests/data/default.golden.safetensors"
+    ))?;
+    let mut fast = FastGenerator::new(&model.weights, 16)?;
+    let mut cases = Vec::new();
+    let golden_diff = max_abs_diff(
+        &fast.generate(&golden.inputs)?,
+        &reference.generate(&golden.inputs)?,
+    );
+    cases.push(format!("\"golden\": {golden_diff}"));
+    for batch in [1, 3, 16] {
+        let inputs = random_inputs(&model, batch, 10 * batch as u64);
+        let diff = max_abs_diff(&fast.generate(&inputs)?, &reference.generate(&inputs)?);
+        cases.push(format!("\"batch_{batch}\": {diff}"));
+    }
+    let chunks: Vec<SequenceChunk> = random_inputs(&model, 70, 100)
+        .into_iter()
+        .map(|i| SequenceChunk {
+            audio: i.audio,
+            z: i.z,
+        })
+        .collect();
+    let mut first_seed = chunk_noise(7, 0, a.chunk_frames * a.pose_dim);
+    first_seed[a.seed_frames * a.pose_dim..].fill(0.0);
+    let diff = max_abs_diff(
+        &fast.generate_sequence(&first_seed, &chunks, a.seed_frames)?,
+        &reference.generate_sequence(&first_seed, &chunks, a.seed_frames)?,
+    );
+    cases.push(format!("\"sequence_70\": {diff}"));
+    Ok(format!(
+        "{{\"backend\": \"{}\", {}}}",
+        fast.backend().name(),
+        cases.join(", ")
+    ))
+}
+
+/// Milliseconds per chunk of the fast generator in this wasm build (bundled model, `batch`
+/// chunks per call, the median of `repeats` calls after `warm_up` untimed ones), timed with
+/// `now_ms` (JS `performance.now`); `portable` runs the portable kernels instead of simd128.
+#[wasm_bindgen]
+pub fn time_fast_generator(
+    portable: bool,
+    batch: usize,
+    warm_up: usize,
+    repeats: usize,
+    now_ms: &js_sys::Function,
+) -> Result<f64, JsError> {
+    let model = Model::bundled()?;
+    let batch = batch.max(1);
+    let inputs = random_inputs(&model, batch, 1);
+    let backend = if portable {
+        Backend::Portable
+    } else {
+        Backend::best()
+    };
+    let mut fast = FastGenerator::with_backend(&model.weights, batch, backend)?;
+    let mut out = vec![0.0; batch * fast.output_len()];
+    let now = || {
+        now_ms
+            .call0(&JsValue::NULL)
+            .ok()
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0)
+    };
+    for _ in 0..warm_up {
+        fast.generate_into(&inputs, &mut out)?;
+    }
+    let mut times = Vec::with_capacity(repeats.max(1));
+    for _ in 0..repeats.max(1) {
+        let start = now();
+        fast.generate_into(&inputs, &mut out)?;
+        times.push((now() - start) / batch as f64);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
 }

@@ -5,7 +5,7 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum GpuError {
-    #[error("no GPU adapter found ({0}); use the CPU reference generator instead")]
+    #[error("no GPU adapter found ({0}); use the CPU generator instead")]
     NoAdapter(String),
     #[error("requesting a device from {adapter}: {reason}")]
     RequestDevice { adapter: String, reason: String },

@@ -50,6 +50,9 @@ pub struct BenchGeneratorArgs {
     /// Skip the PyTorch baseline.
     #[arg(long)]
     pub no_torch: bool,
+    /// Skip the WGSL generator (no GPU adapter is opened).
+    #[arg(long)]
+    pub no_gpu: bool,
     /// Also time each GPU kernel alone (B=1 and B=--batch): 21 dispatches of it back to back
     /// in one pass minus one, so the submission around it cancels out.
     #[arg(long)]
@@ -210,9 +213,11 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
 
     // B=1 latency percentiles of the GPU and PyTorch rows, printed after the table.
     let mut spreads: Vec<(&str, Spread)> = Vec::new();
-    let device = headless_device(false);
+    // None with --no-gpu.
+    let device = (!args.no_gpu).then(|| headless_device(false));
     match &device {
-        Ok(d) => {
+        None => {}
+        Some(Ok(d)) => {
             let mut gpu1 = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
             let mut gpu_b = GpuGenerator::new(&d.device, &d.queue, &model.weights, batch)?;
             // Shader compilation happens on first use, and the warm-up covers it.
@@ -248,7 +253,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
                 stage_times(&mut gpu1, &mut gpu_b, &one, &many, args.repeats)?;
             }
         }
-        Err(error) => say!(js, "WGSL generator (GPU): skipped, {error}"),
+        Some(Err(error)) => say!(js, "WGSL generator (GPU): skipped, {error}"),
     }
 
     // The fast CPU generator, one thread; B=--batch as one batched call.
@@ -372,7 +377,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         figures.insert(format!("file_{key}_s"), json!(s));
         Ok(())
     };
-    if let Ok(d) = &device {
+    if let Some(Ok(d)) = &device {
         let mut gpu = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
         gpu.run(&one)?;
         // Warm-up of the sequence path: its buffers are created on first use.

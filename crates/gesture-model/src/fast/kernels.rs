@@ -43,6 +43,11 @@ impl<'a> Lhs<'a> {
 ///
 /// `c` holds rows of `c_stride` values, which must cover `w.out_dim`; only the first
 /// `w.out_dim` columns of each row are written.
+///
+/// Rows go [`Simd::MR`] at a time against one panel, so each weight load serves `MR` rows. A
+/// single row (the recurrence at batch 1) has nothing to share a load with; it takes
+/// [`Simd::ROW_PANELS`] panels at once instead, so that enough independent accumulator
+/// chains are in flight to hide the latency of the multiply-adds.
 #[inline(always)]
 pub fn gemm<S: Simd>(
     s: S,
@@ -52,110 +57,131 @@ pub fn gemm<S: Simd>(
     c_stride: usize,
     epilogue: Epilogue,
 ) {
-    let Lhs {
-        data: a,
-        stride: a_stride,
-        rows,
-    } = a;
-    debug_assert!(c_stride >= w.out_dim && a_stride >= w.in_dim);
+    debug_assert!(c_stride >= w.out_dim && a.stride >= w.in_dim);
+    let mut out = Out {
+        c,
+        stride: c_stride,
+        epilogue,
+    };
+    let panels = w.panel_count();
     let mut block = 0;
-    while block < rows {
-        let block_rows = (rows - block).min(BLOCK_ROWS);
-        for p in 0..w.panel_count() {
-            let panel = w.panel(p);
-            let bias = &w.bias[p * PANEL..(p + 1) * PANEL];
-            let col = p * PANEL;
-            let width = (w.out_dim - col).min(PANEL);
-            let mut r = block;
-            while r < block + block_rows {
-                let left = block + block_rows - r;
-                let taken = if S::MR >= 4 && left >= 4 {
-                    tile::<S, 4>(
-                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
-                    );
-                    4
-                } else if left >= 2 {
-                    tile::<S, 2>(
-                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
-                    );
-                    2
+    while block < a.rows {
+        let block_end = (block + BLOCK_ROWS).min(a.rows);
+        if block_end - block == 1 {
+            let mut p = 0;
+            while p < panels {
+                p += if S::ROW_PANELS >= 4 && panels - p >= 4 {
+                    tile::<S, 1, 4>(s, a, block, w, p, &mut out)
+                } else if S::ROW_PANELS >= 2 && panels - p >= 2 {
+                    tile::<S, 1, 2>(s, a, block, w, p, &mut out)
                 } else {
-                    tile::<S, 1>(
-                        s, a, a_stride, r, w.in_dim, panel, bias, c, c_stride, col, width, epilogue,
-                    );
-                    1
+                    tile::<S, 1, 1>(s, a, block, w, p, &mut out)
                 };
-                r += taken;
+            }
+        } else {
+            for p in 0..panels {
+                let mut r = block;
+                while r < block_end {
+                    let left = block_end - r;
+                    r += if S::MR >= 4 && left >= 4 {
+                        tile::<S, 4, 1>(s, a, r, w, p, &mut out)
+                    } else if left >= 2 {
+                        tile::<S, 2, 1>(s, a, r, w, p, &mut out)
+                    } else {
+                        tile::<S, 1, 1>(s, a, r, w, p, &mut out)
+                    };
+                }
             }
         }
-        block += block_rows;
+        block = block_end;
     }
 }
 
-/// The microkernel: `MR` rows from `row` on times one panel, `MR x 2` vector accumulators.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn tile<S: Simd, const MR: usize>(
-    s: S,
-    a: &[f32],
-    a_stride: usize,
-    row: usize,
-    k: usize,
-    panel: &[f32],
-    bias: &[f32],
-    c: &mut [f32],
-    c_stride: usize,
-    col: usize,
-    width: usize,
+/// Where and how a GEMM writes.
+struct Out<'a> {
+    c: &'a mut [f32],
+    stride: usize,
     epilogue: Epilogue,
-) {
+}
+
+/// The microkernel: `MR` rows from `row` on times `NP` panels from `first` on, with
+/// `MR x NP x 2` vector accumulators. Returns the rows (`NP == 1`) or panels (`MR == 1`) done.
+#[inline(always)]
+// Index loops over the const-sized accumulator arrays: after unrolling, each index is a register.
+#[allow(clippy::needless_range_loop)]
+fn tile<S: Simd, const MR: usize, const NP: usize>(
+    s: S,
+    a: Lhs<'_>,
+    row: usize,
+    w: &Packed,
+    first: usize,
+    out: &mut Out<'_>,
+) -> usize {
+    let k = w.in_dim;
     let a_rows: [&[f32]; MR] =
-        std::array::from_fn(|i| &a[(row + i) * a_stride..(row + i) * a_stride + k]);
-    let mut acc = [[s.splat(0.0); 2]; MR];
-    for (kk, b) in panel.chunks_exact(PANEL).enumerate().take(k) {
-        let b0 = s.load(b);
-        let b1 = s.load(&b[LANES..]);
-        for i in 0..MR {
-            let av = s.splat(a_rows[i][kk]);
-            acc[i][0] = s.mul_add(av, b0, acc[i][0]);
-            acc[i][1] = s.mul_add(av, b1, acc[i][1]);
+        std::array::from_fn(|i| &a.data[(row + i) * a.stride..(row + i) * a.stride + k]);
+    // Each panel walked as `k` lines of PANEL values: no bounds check per line.
+    let mut lines: [std::slice::ChunksExact<'_, f32>; NP] =
+        std::array::from_fn(|j| w.panel(first + j).chunks_exact(PANEL));
+    let mut acc = [[[s.splat(0.0); 2]; NP]; MR];
+    for kk in 0..k {
+        for j in 0..NP {
+            let Some(b) = lines[j].next() else { break };
+            let b0 = s.load(b);
+            let b1 = s.load(&b[LANES..]);
+            for i in 0..MR {
+                let av = s.splat(a_rows[i][kk]);
+                acc[i][j][0] = s.mul_add(av, b0, acc[i][j][0]);
+                acc[i][j][1] = s.mul_add(av, b1, acc[i][j][1]);
+            }
         }
     }
-    let (b0, b1) = (s.load(bias), s.load(&bias[LANES..]));
     let slope = s.splat(LEAKY_SLOPE);
-    let full = width == PANEL;
-    for (i, acc) in acc.iter().enumerate() {
-        let out = &mut c[(row + i) * c_stride + col..];
-        let mut tmp = [0.0f32; PANEL];
-        let mut v = *acc;
-        match epilogue {
-            Epilogue::Bias | Epilogue::BiasLeaky => {
-                v = [s.add(v[0], b0), s.add(v[1], b1)];
-                if epilogue == Epilogue::BiasLeaky {
-                    v = [
-                        s.max(v[0], s.mul(v[0], slope)),
-                        s.max(v[1], s.mul(v[1], slope)),
-                    ];
+    for (j, acc_j) in (0..NP).map(|j| (j, acc.map(|r| r[j]))) {
+        let p = first + j;
+        let bias = &w.bias[p * PANEL..(p + 1) * PANEL];
+        let (b0, b1) = (s.load(bias), s.load(&bias[LANES..]));
+        let col = p * PANEL;
+        let width = (w.out_dim - col).min(PANEL);
+        let full = width == PANEL;
+        for (i, acc) in acc_j.iter().enumerate() {
+            let dst = &mut out.c[(row + i) * out.stride + col..];
+            let mut tmp = [0.0f32; PANEL];
+            let mut v = *acc;
+            match out.epilogue {
+                Epilogue::Bias | Epilogue::BiasLeaky => {
+                    v = [s.add(v[0], b0), s.add(v[1], b1)];
+                    if out.epilogue == Epilogue::BiasLeaky {
+                        v = [
+                            s.max(v[0], s.mul(v[0], slope)),
+                            s.max(v[1], s.mul(v[1], slope)),
+                        ];
+                    }
+                }
+                Epilogue::Accumulate => {
+                    let old = if full {
+                        [s.load(dst), s.load(&dst[LANES..])]
+                    } else {
+                        tmp[..width].copy_from_slice(&dst[..width]);
+                        [s.load(&tmp), s.load(&tmp[LANES..])]
+                    };
+                    v = [s.add(v[0], old[0]), s.add(v[1], old[1])];
                 }
             }
-            Epilogue::Accumulate => {
-                let old = if full {
-                    [s.load(out), s.load(&out[LANES..])]
-                } else {
-                    tmp[..width].copy_from_slice(&out[..width]);
-                    [s.load(&tmp), s.load(&tmp[LANES..])]
-                };
-                v = [s.add(v[0], old[0]), s.add(v[1], old[1])];
+            if full {
+                s.store(v[0], dst);
+                s.store(v[1], &mut dst[LANES..]);
+            } else {
+                s.store(v[0], &mut tmp);
+                s.store(v[1], &mut tmp[LANES..]);
+                dst[..width].copy_from_slice(&tmp[..width]);
             }
         }
-        if full {
-            s.store(v[0], out);
-            s.store(v[1], &mut out[LANES..]);
-        } else {
-            s.store(v[0], &mut tmp);
-            s.store(v[1], &mut tmp[LANES..]);
-            out[..width].copy_from_slice(&tmp[..width]);
-        }
+    }
+    if NP == 1 {
+        MR
+    } else {
+        NP
     }
 }
 

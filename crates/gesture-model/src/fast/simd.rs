@@ -30,6 +30,10 @@ pub trait Simd: Copy {
     /// in registers (AVX2: 16 ymm registers; wasm engines map a `V` to two xmm registers).
     const MR: usize;
 
+    /// Panels a single-row product takes per call ([`super::kernels::gemm`]): enough
+    /// independent accumulators to cover the multiply-add latency.
+    const ROW_PANELS: usize;
+
     fn splat(self, x: f32) -> Self::V;
     /// The first [`LANES`] values of `s` (panics when `s` is shorter).
     fn load(self, s: &[f32]) -> Self::V;
@@ -100,7 +104,8 @@ impl Portable {
 
 impl Simd for Portable {
     type V = [f32; LANES];
-    const MR: usize = 4;
+    const MR: usize = 2;
+    const ROW_PANELS: usize = 4;
 
     #[inline(always)]
     fn splat(self, x: f32) -> Self::V {
@@ -180,6 +185,7 @@ mod x86 {
     impl Simd for Avx2 {
         type V = __m256;
         const MR: usize = 4;
+        const ROW_PANELS: usize = 4;
 
         #[inline(always)]
         fn splat(self, x: f32) -> __m256 {
@@ -260,6 +266,7 @@ mod wasm {
     impl Simd for Wasm128 {
         type V = [v128; 2];
         const MR: usize = 2;
+        const ROW_PANELS: usize = 2;
 
         #[inline(always)]
         fn splat(self, x: f32) -> Self::V {
@@ -288,19 +295,19 @@ mod wasm {
         }
         #[inline(always)]
         fn add(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_add)
+            both(a, b, |x, y| f32x4_add(x, y))
         }
         #[inline(always)]
         fn sub(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_sub)
+            both(a, b, |x, y| f32x4_sub(x, y))
         }
         #[inline(always)]
         fn mul(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_mul)
+            both(a, b, |x, y| f32x4_mul(x, y))
         }
         #[inline(always)]
         fn div(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_div)
+            both(a, b, |x, y| f32x4_div(x, y))
         }
         #[inline(always)]
         fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
@@ -309,11 +316,11 @@ mod wasm {
         }
         #[inline(always)]
         fn max(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_pmax)
+            both(a, b, |x, y| f32x4_pmax(x, y))
         }
         #[inline(always)]
         fn min(self, a: Self::V, b: Self::V) -> Self::V {
-            both(a, b, f32x4_pmin)
+            both(a, b, |x, y| f32x4_pmin(x, y))
         }
         #[inline(always)]
         fn round(self, a: Self::V) -> Self::V {

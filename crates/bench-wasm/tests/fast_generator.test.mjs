@@ -1,0 +1,32 @@
+// The fast CPU generator in wasm (simd128) computes what the reference computes: the same
+// cases as crates/gesture-model/tests/fast_matches_reference.rs, run in the wasm module the
+// browser's code is built like.
+//
+// Usage: node --test crates/bench-wasm/tests/ (after binding bench_wasm.wasm with
+// `wasm-bindgen --target nodejs --out-dir target/bench-wasm-pkg`; BENCH_WASM_PKG names
+// another directory).
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { createRequire } from 'node:module';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+/// Largest allowed difference from the reference, in normalised units, per element.
+const REFERENCE_TOLERANCE = 1e-5;
+
+const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..', '..');
+const PKG = process.env.BENCH_WASM_PKG || path.join(ROOT, 'target', 'bench-wasm-pkg');
+
+test('fast_matches_reference in wasm with simd128', () => {
+  const wasm = createRequire(import.meta.url)(path.join(PKG, 'bench_wasm.js'));
+  const report = JSON.parse(wasm.fast_generator_check());
+  console.log(report);
+  assert.equal(report.backend, 'wasm simd128', 'the wasm build should run the simd128 kernels');
+  for (const key of ['golden', 'batch_1', 'batch_3', 'batch_16', 'sequence_70']) {
+    assert.ok(Number.isFinite(report[key]), `${key} missing`);
+    assert.ok(report[key] <= REFERENCE_TOLERANCE, `${key}: ${report[key]} from the reference`);
+  }
+  const ms = wasm.time_fast_generator(false, 1, 3, 5, () => performance.now());
+  console.log(`fast generator in wasm: ${ms.toFixed(2)} ms per chunk (B=1)`);
+  assert.ok(ms > 0);
+});
