@@ -191,3 +191,34 @@ def even_subsample(x: np.ndarray, max_rows: int) -> np.ndarray:
     if len(x) <= max_rows:
         return x
     return x[np.linspace(0, len(x) - 1, max_rows).round().astype(np.int64)]
+
+
+@dataclass(frozen=True)
+class FixedScore:
+    """Mean log-likelihood (nats per frame) of the query under the KDE at a given bandwidth,
+    and its standard error over query points."""
+
+    mean: float
+    sem: float
+    bandwidth: float
+
+    def to_json(self) -> dict[str, float]:
+        return {"mean": self.mean, "sem": self.sem, "bandwidth": self.bandwidth}
+
+
+def fixed_bandwidth_score(fit: np.ndarray, query: np.ndarray, bandwidth: float) -> FixedScore:
+    """KDE fitted on `fit` at `bandwidth` (no search), mean log-likelihood of `query`.
+
+    The fair protocol: one bandwidth per space, chosen once (by CV on a reference, see
+    `evaluate`), used for every model, so that a blurrier model cannot buy a wider kernel.
+    """
+    ll = log_density(fit, query, bandwidth)
+    sem = float(ll.std(ddof=1) / math.sqrt(len(ll))) if len(ll) > 1 else float("nan")
+    return FixedScore(float(ll.mean()), sem, float(bandwidth))
+
+
+def gaussian_expected_log_likelihood(sigma: float, bandwidth: float, dim: int) -> float:
+    """E log p(q) for q ~ N(0, sigma^2 I) under the large-sample KDE of N(0, sigma^2 I) data at
+    `bandwidth`, i.e. under N(0, (sigma^2 + h^2) I): -d/2 log(2 pi s2) - d/2 sigma^2 / s2."""
+    s2 = sigma * sigma + bandwidth * bandwidth
+    return -0.5 * dim * math.log(2.0 * math.pi * s2) - 0.5 * dim * sigma * sigma / s2

@@ -69,3 +69,25 @@ def test_a_wrong_model_scores_lower_than_the_right_one():
     collapsed = kde.kde_score(rng.normal(scale=0.2, size=(1000, 2)), truth).mean
     shifted = kde.kde_score(rng.normal(loc=1.5, size=(1000, 2)), truth).mean
     assert right > shifted + 1.0 and right > collapsed + 1.0
+
+
+@pytest.mark.parametrize(
+    ("sigma", "bandwidth", "dim"), [(1.0, 0.5, 1), (2.0, 1.0, 3), (0.05, 0.02, 4)]
+)
+def test_fixed_bandwidth_kde_of_gaussians_gives_the_analytic_log_likelihood(sigma, bandwidth, dim):
+    # At a fixed h the KDE of N(0, s^2 I) samples tends to N(0, (s^2 + h^2) I), whose expected
+    # log-likelihood under N(0, s^2 I) queries is known in closed form.
+    rng = np.random.default_rng(7)
+    fit = rng.normal(scale=sigma, size=(4000, dim))
+    query = rng.normal(scale=sigma, size=(3000, dim))
+    score = kde.fixed_bandwidth_score(fit, query, bandwidth)
+    expected = kde.gaussian_expected_log_likelihood(sigma, bandwidth, dim)
+    assert score.bandwidth == bandwidth
+    assert score.mean == pytest.approx(expected, abs=0.01 * dim + 3 * score.sem)
+    # The bandwidth really is the one given: another one gives another (analytic) value.
+    other = kde.fixed_bandwidth_score(fit, query, 3 * bandwidth)
+    assert other.mean == pytest.approx(
+        kde.gaussian_expected_log_likelihood(sigma, 3 * bandwidth, dim),
+        abs=0.01 * dim + 3 * other.sem,
+    )
+    assert other.mean < score.mean - 0.05 * dim
