@@ -58,7 +58,13 @@ def generator_from_checkpoint(state: dict[str, Any], path: Path | str = "checkpo
     config = checkpoint_config(state, path)
     model = Generator(config.generator_config())
     model.load_state_dict(state["generator"])
+    model.set_constant_dims(constant_dims(state))
     return model.eval()
+
+
+def constant_dims(state: dict[str, Any]) -> list[int]:
+    """The constant motion dims a checkpoint was trained with (none before they were kept)."""
+    return [int(d) for d in state.get("stats", {}).get("motion_constant", [])]
 
 
 def norm_stats(state: dict[str, Any]) -> NormStats:

@@ -23,6 +23,10 @@ DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "default
 
 OBJECTIVES = ("wgan", "l1", "mse")
 GP_ALPHA_MODES = ("sample", "batch")
+MOTION_SCALES = ("dimension", "joint", "part", "global")
+FAKE_MODES = ("eval", "train")
+GP_FORWARDS = ("separate", "joint")
+REFERENCES = ("auto", "ground_truth")
 
 
 class ConfigError(ValueError):
@@ -38,6 +42,11 @@ class DataConfig:
     # A prefix of the extractor's features (the manifest names them by prefix): all three, or
     # ["power_db", "f0_semitone"] for the paper's 2-feature variant.
     features: list[str] = field(default_factory=lambda: list(MODEL_FEATURE_NAMES))
+    # How motion is scaled after subtracting the train mean (`scaling.motion_scales`):
+    # "dimension" (each of the 36 numbers by its own std, the authors'), "joint" (one scale per
+    # joint), "part" (one per body part: torso, head, left arm, right arm) or "global" (one).
+    # Constant dimensions are never scaled (their normalised value is always 0).
+    motion_scale: str = "dimension"
 
 
 # The generator's defaults live in one place, `model.GeneratorConfig`.
@@ -90,6 +99,19 @@ class TrainConfig:
     # (the authors' code).
     gp_alpha: str = "sample"
     lambda_continuity: float = 1.0
+    # The generator's mode when it makes the fakes the critic judges and the generator step's
+    # fakes: "eval" (dropout off: the distribution the exported model samples) or "train"
+    # (dropout on, as in the authors' code; the critic then never sees the shipped model).
+    fake_mode: str = "eval"
+    # "separate": the gradient penalty gets its own critic forward of the interpolates (its
+    # double backward runs over those rows only); "joint": real, fake and interpolates in one
+    # forward (needed under torchrun). Same loss either way.
+    gp_forward: str = "separate"
+    # Interpolates per critic update for the penalty (the first gp_batch rows); 0: all.
+    gp_batch: int = 0
+    # Extra critic-only updates before the first generator update of a new run (a fresh critic
+    # against a generator from train.init_generator needs them).
+    critic_warmup: int = 0
     # Fraction of training windows taken at a file start with an all-zero seed, as the first
     # chunk of a synthesis is (no continuity loss on them); the rest are teacher-forced: the
     # seed is the ground truth's first `seed_frames` frames, as in the authors' code.
@@ -125,6 +147,13 @@ class EvalConfig:
     lowpass_hz: float = 0.0
     # During training: files of the dev split used for the periodic KDE (0: all).
     dev_max_files: int = 0
+    # The fixed-bandwidth protocol's reference: "auto" re-samples the synthetic corpus'
+    # gesture generator on the split's audio when the split has family labels (else as
+    # "ground_truth": bandwidths by CV on the split's ground truth, no reference row).
+    reference: str = "auto"
+    # Generation g of file i of the reference uses numpy's default_rng([reference_seed, g, i]),
+    # seeds the corpus (default_rng([corpus seed, utterance, take])) does not use.
+    reference_seed: int = 7919
 
 
 @dataclass
@@ -180,6 +209,20 @@ def _check(config: Config) -> None:
         problems.append(f"train.objective must be one of {OBJECTIVES}, not {t.objective!r}")
     if t.gp_alpha not in GP_ALPHA_MODES:
         problems.append(f"train.gp_alpha must be one of {GP_ALPHA_MODES}, not {t.gp_alpha!r}")
+    for key, value, allowed in (
+        ("data.motion_scale", d.motion_scale, MOTION_SCALES),
+        ("train.fake_mode", t.fake_mode, FAKE_MODES),
+        ("train.gp_forward", t.gp_forward, GP_FORWARDS),
+        ("eval.reference", e.reference, REFERENCES),
+    ):
+        if value not in allowed:
+            problems.append(f"{key} must be one of {allowed}, not {value!r}")
+    if t.critic_warmup < 0:
+        problems.append("train.critic_warmup must be 0 or positive")
+    if t.gp_batch < 0:
+        problems.append("train.gp_batch must be 0 (the whole batch) or positive")
+    if not 0 <= m.dropout < 1:
+        problems.append("model.dropout must be within [0, 1)")
     n = len(d.features)
     if n == 0 or list(d.features) != list(MODEL_FEATURE_NAMES[:n]):
         problems.append(

@@ -51,6 +51,9 @@ class Stats:
     motion_std: np.ndarray
     audio_feature_names: tuple[str, ...]
     joint_names: tuple[str, ...]
+    # Motion dimensions that never change in the train split (std < 1e-4, stored as 1): the
+    # generator outputs 0 there in normalised units, i.e. exactly the mean.
+    motion_constant: tuple[int, ...] = ()
 
 
 def load_split(folder: Path, name: str) -> Split:
@@ -85,4 +88,13 @@ def load_stats(folder: Path) -> Stats:
         motion_std=np.asarray(data["motion_std"], dtype=np.float32),
         audio_feature_names=tuple(data["audio_feature_names"]),
         joint_names=tuple(data["joint_names"]),
+        # Datasets prepared before `motion_constant` existed: their constant dims are the ones
+        # whose std was stored as exactly 1.
+        motion_constant=tuple(
+            int(i)
+            for i in data.get(
+                "motion_constant",
+                [i for i, v in enumerate(data["motion_std"]) if v == 1.0],
+            )
+        ),
     )

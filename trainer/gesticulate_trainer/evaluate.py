@@ -1,4 +1,25 @@
-"""Evaluation: the paper's KDE protocol and mode-coverage metrics, with a markdown report.
+"""Evaluation: a fixed-bandwidth KDE against a re-sampled reference, the paper's KDE protocol,
+and mode-coverage metrics, with a markdown report.
+
+The fair protocol (first column of the report; issue 13). The paper's protocol (below) is
+unfair to every model: its "ground truth on itself" reference is mostly each frame's own kernel,
+and choosing the bandwidth on each model's own frames rewards blur. Instead:
+- the reference is the synthetic corpus' own gesture generator (`synth.gestures.generate`) run
+  again on the split's audio features with other seeds (`reference_generations`: generation g
+  of file i from numpy's default_rng([eval.reference_seed, g, i])), `eval.generations` times:
+  a perfect model of the data process, scored exactly like a model;
+- one bandwidth per space, chosen once by contiguous 3-fold CV on the reference's first
+  generation (`FairReference`), is used for the reference and for every model;
+- rotations are scored on the live dimensions only (those the dataset does not mark constant:
+  a model that pins them is exact there by construction);
+- the score of a generation is the mean log-likelihood of the ground-truth frames under a KDE of
+  its frames at that bandwidth; the gap is the reference's mean minus the model's;
+- the mode-coverage numbers of the reference are the floors a perfect model would reach (its
+  speed-histogram and gesture-class TVs to the ground truth are not 0: the data process itself
+  varies from seed to seed).
+Without family labels (a real corpus has no gesture generator to re-sample), or with
+`eval.reference = "ground_truth"`, the bandwidths come from CV on the split's ground truth and
+there is no reference row.
 
 KDE (the paper's Tables 1 and 3): for each model, motion is synthesised for every file of the
 split (chunked, as the product does it) `generations` times with different noise; a Gaussian
@@ -23,6 +44,8 @@ Mode coverage (meaningful on the synthetic corpus, whose gestures include holds 
 - diversity: mean distance (cm) between hand-tip positions of two generations for the same
   audio, averaged over frames and both hands; for the ground truth, between takes with
   identical audio (the synthetic corpus has several per utterance);
+- still in silence: the same for frames at least `motion_stats.SILENCE_MARGIN_S` from speech;
+- median speed while voiced: the median effector speed (cm/s) over voiced-speech frames;
 - gesture classes (when the training split has family labels, as the synthetic corpus does):
   the share of 1.5 s windows that `gesture_modes`' classifier, fitted on the training split,
   assigns to each gesture class, and the total variation between a model's shares and the
@@ -40,6 +63,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.ndimage import binary_dilation
 from scipy.stats import wasserstein_distance
 
 from gesticulate_trainer import gesture_modes, kde, kinematics, motion_stats
@@ -48,6 +72,7 @@ from gesticulate_trainer.dataset import Split, Stats
 from gesticulate_trainer.export import NormStats
 from gesticulate_trainer.model import Generator
 from gesticulate_trainer.skeleton import FPS, SKELETON_INDEX
+from gesticulate_trainer.synth import gestures
 from gesticulate_trainer.synth.prosody import VOICED_COL, analyse
 from gesticulate_trainer.synthesis import lowpass, synthesize
 
@@ -104,6 +129,30 @@ def ground_truth(split: Split, files: int = 0) -> list[np.ndarray]:
     return [split.file(i)[1] for i in range(count)]
 
 
+def reference_generations(
+    split: Split, generations: int, seed: int, files: int = 0
+) -> list[list[np.ndarray]]:
+    """The synthetic corpus' gesture generator re-sampled on the split's audio features:
+    `generations` lists of (frames, 36) float32 motions, generation g of file i drawn with
+    numpy's default_rng([seed, g, i]) (the corpus draws with [corpus seed, utterance, take])."""
+    count = len(split.file_ids) if files <= 0 else min(files, len(split.file_ids))
+    out = []
+    for g in range(generations):
+        motions = []
+        for i in range(count):
+            features = np.asarray(split.file(i)[0], dtype=np.float64)
+            rng = np.random.default_rng([seed, g, i])
+            motion = gestures.generate(features, rng, frames=len(features))
+            motions.append(motion.rotvecs.reshape(len(features), -1).astype(np.float32))
+        out.append(motions)
+    return out
+
+
+def has_reference(split: Split, config: Config) -> bool:
+    """Whether the fair protocol re-samples the corpus generator (a labelled, synthetic split)."""
+    return config.eval.reference == "auto" and bool((split.labels >= 0).any())
+
+
 # -- feature spaces ---------------------------------------------------------------------------
 
 
@@ -120,6 +169,75 @@ def spaces(motions: list[np.ndarray]) -> dict[str, np.ndarray]:
         "positions": np.concatenate(pos),
         "velocities": np.concatenate(vel),
     }
+
+
+def live_dims(pose_dim: int, constant: tuple[int, ...] | list[int]) -> list[int]:
+    return [d for d in range(pose_dim) if d not in set(constant)]
+
+
+def fair_spaces(motions: list[np.ndarray], live: list[int]) -> dict[str, np.ndarray]:
+    """The three spaces, rotations restricted to the live dimensions."""
+    out = spaces(motions)
+    out["rotations"] = out["rotations"][:, live]
+    return out
+
+
+@dataclass
+class FairReference:
+    """What the fixed-bandwidth protocol needs for one split, computed once: the ground truth's
+    spaces, the live rotation dims, the bandwidth of each space and (when there is one) the
+    re-sampled reference's generations."""
+
+    truth: dict[str, np.ndarray]
+    live: list[int]
+    bandwidths: dict[str, float]
+    generations: list[list[np.ndarray]]
+    source: str  # "resampled corpus generator" or "ground truth"
+
+    @staticmethod
+    def build(
+        split: Split,
+        constant: tuple[int, ...] | list[int],
+        config: Config,
+        files: int = 0,
+        generations: int | None = None,
+    ) -> FairReference:
+        e = config.eval
+        truth_motion = ground_truth(split, files)
+        live = live_dims(truth_motion[0].shape[1], constant)
+        truth = fair_spaces(truth_motion, live)
+        if has_reference(split, config):
+            count = e.generations if generations is None else generations
+            gens = reference_generations(split, count, e.reference_seed, files)
+            cv_data = fair_spaces(gens[0], live)
+            source = "resampled corpus generator"
+        else:
+            gens, cv_data, source = [], truth, "ground truth"
+        bandwidths = {
+            s: kde.select_bandwidth(
+                kde.even_subsample(cv_data[s], e.kde_max_frames),
+                e.kde_grid_min,
+                e.kde_grid_max,
+                e.kde_grid_points,
+                e.kde_folds,
+                e.kde_max_widen,
+            ).bandwidth
+            for s in SPACES
+        }
+        return FairReference(truth, live, bandwidths, gens, source)
+
+    def score(self, motions: list[np.ndarray], config: Config) -> dict[str, float]:
+        """Fixed-bandwidth KDE log-likelihood of the ground truth under `motions`, per space."""
+        m = config.eval.kde_max_frames
+        gen = fair_spaces(motions, self.live)
+        return {
+            s: kde.fixed_bandwidth_score(
+                kde.even_subsample(gen[s], m),
+                kde.even_subsample(self.truth[s], m),
+                self.bandwidths[s],
+            ).mean
+            for s in SPACES
+        }
 
 
 def _kde(fit: np.ndarray, query: np.ndarray, config: Config, loo: bool = False) -> kde.KdeScore:
@@ -149,6 +267,25 @@ def voiced_masks(split: Split, files: int = 0) -> list[np.ndarray]:
         features = split.file(i)[0]
         out.append(analyse(features).speech & (features[:, VOICED_COL] >= 0.5))
     return out
+
+
+def silence_masks(split: Split, files: int = 0) -> list[np.ndarray]:
+    """Frames at least SILENCE_MARGIN_S from any speech (as `motion_stats` defines silence)."""
+    count = len(split.file_ids) if files <= 0 else min(files, len(split.file_ids))
+    margin = int(round(motion_stats.SILENCE_MARGIN_S * FPS))
+    out = []
+    for i in range(count):
+        speech = analyse(split.file(i)[0]).speech
+        if speech.any():
+            out.append(~binary_dilation(speech, structure=np.ones(2 * margin + 1)))
+        else:
+            out.append(np.ones(len(speech), dtype=bool))
+    return out
+
+
+def median_speed(speed: list[np.ndarray], masks: list[np.ndarray]) -> float:
+    values = np.concatenate([s[m] for s, m in zip(speed, masks, strict=True)])
+    return float(np.median(values)) if values.size else float("nan")
 
 
 def speeds(motions: list[np.ndarray]) -> list[np.ndarray]:
@@ -209,9 +346,16 @@ def ground_truth_diversity(split: Split, files: int = 0) -> float:
 
 
 def dev_scores(
-    generator: Generator, dev: Split, stats: Stats, config: Config, device: torch.device
+    generator: Generator,
+    dev: Split,
+    stats: Stats,
+    config: Config,
+    device: torch.device,
+    fair: FairReference | None = None,
 ) -> dict[str, float]:
-    """KDE on rotations and still-while-voiced of one generation on the dev split."""
+    """One generation on the dev split (fixed noise): the fixed-bandwidth KDE of each space
+    against `fair` (built once by the caller; `dev_fair_sum` adds the three and picks best.pt),
+    the paper protocol's KDE on rotations, and still-while-voiced."""
     if not dev.file_ids:
         return {}
     f = generator.config.audio_dim
@@ -231,11 +375,16 @@ def dev_scores(
     truth = ground_truth(dev, files)
     score = _kde(np.concatenate(generated), np.concatenate(truth), config)
     masks = voiced_masks(dev, files)
-    return {
+    out = {
         "dev_kde_rotations": score.mean,
         "dev_still_voiced": still_fraction(speeds(generated), masks),
         "dev_still_voiced_gt": still_fraction(speeds(truth), masks),
     }
+    if fair is not None:
+        fixed = fair.score(generated, config)
+        out.update({f"dev_fair_{s}": v for s, v in fixed.items()})
+        out["dev_fair_sum"] = float(sum(fixed.values()))
+    return out
 
 
 # -- the full evaluation ----------------------------------------------------------------------
@@ -254,16 +403,22 @@ def evaluate_models(
     device: torch.device | str = "cpu",
     progress: bool = False,
     train_split: Split | None = None,
+    constant: tuple[int, ...] | list[int] = (),
 ) -> dict[str, Any]:
     """All metrics for the ground truth and each model on one split (and the train-split
-    reference when `train_split` is given); also returns the raw speeds needed for the plots
+    reference when `train_split` is given); `constant`: the dataset's constant motion dims,
+    left out of the fixed-bandwidth rotations. Also returns the raw speeds needed for the plots
     under the key "_plots"."""
     e = config.eval
     truth = ground_truth(split)
     truth_spaces = spaces(truth)
     masks = voiced_masks(split)
+    silence = silence_masks(split)
     truth_speed = speeds(truth)
     truth_hist = speed_histogram(truth_speed)
+    if progress:
+        print("  fixed-bandwidth reference")
+    fair = FairReference.build(split, constant, config)
     results: dict[str, Any] = {
         "frames": int(sum(len(m) for m in truth)),
         "files": len(truth),
@@ -276,7 +431,15 @@ def evaluate_models(
                 for s in SPACES
             },
             "still_voiced": still_fraction(truth_speed, masks),
+            "still_silence": still_fraction(truth_speed, silence),
+            "median_speed_voiced_cm_s": median_speed(truth_speed, masks),
             "diversity_cm": ground_truth_diversity(split),
+        },
+        "fair": {
+            "source": fair.source,
+            "bandwidths": fair.bandwidths,
+            "live_rotation_dims": fair.live,
+            "reference_seed": e.reference_seed,
         },
         "models": {},
     }
@@ -291,12 +454,52 @@ def evaluate_models(
         truth_classes = gesture_modes.mode_histogram(classifier, truth)
         results["ground_truth"]["gesture_classes"] = truth_classes
     plots: dict[str, Any] = {"truth_speed": truth_speed, "models": {}}
+
+    def coverage(gens: list[list[np.ndarray]]) -> dict[str, Any]:
+        """Fixed-bandwidth KDE and mode coverage of generations, mean ± s.e. over them."""
+        per_space: dict[str, list[float]] = {s: [] for s in SPACES}
+        values: dict[str, list[float]] = {
+            k: [] for k in ("still_voiced", "still_silence", "median_speed", "tv", "w1", "ctv")
+        }
+        classes: dict[str, list[float]] = {}
+        for gen in gens:
+            for sp_name, v in fair.score(gen, config).items():
+                per_space[sp_name].append(v)
+            sp = speeds(gen)
+            values["still_voiced"].append(still_fraction(sp, masks))
+            values["still_silence"].append(still_fraction(sp, silence))
+            values["median_speed"].append(median_speed(sp, masks))
+            values["tv"].append(total_variation(speed_histogram(sp), truth_hist))
+            values["w1"].append(
+                wasserstein_distance(np.concatenate(sp), np.concatenate(truth_speed))
+            )
+            if classifier is not None and truth_classes is not None:
+                shares = gesture_modes.mode_histogram(classifier, gen)
+                for c, v in shares.items():
+                    classes.setdefault(c, []).append(v)
+                values["ctv"].append(0.5 * sum(abs(shares[c] - truth_classes[c]) for c in shares))
+        out: dict[str, Any] = {
+            "kde_fixed": {sp_name: _mean_sem(v) for sp_name, v in per_space.items()},
+            "still_voiced": _mean_sem(values["still_voiced"]),
+            "still_silence": _mean_sem(values["still_silence"]),
+            "median_speed_voiced_cm_s": _mean_sem(values["median_speed"]),
+            "speed_hist_tv": _mean_sem(values["tv"]),
+            "speed_w1_cm_s": _mean_sem(values["w1"]),
+            "diversity_cm": diversity_across_seeds(gens),
+        }
+        if classes:
+            out["gesture_classes"] = {c: float(np.mean(v)) for c, v in classes.items()}
+            out["gesture_class_tv"] = _mean_sem(values["ctv"])
+        return out
+
+    if fair.generations:
+        if progress:
+            print(f"  reference: {len(fair.generations)} generations")
+        results["fair"]["reference"] = coverage(fair.generations)
     for model in models:
         generations = []
         per_space: dict[str, list[float]] = {s: [] for s in SPACES}
         bandwidths: dict[str, list[float]] = {s: [] for s in SPACES}
-        still, tv, w1, class_tv = [], [], [], []
-        classes: dict[str, list[float]] = {}
         for g in range(e.generations):
             if progress:
                 print(f"  {model.label}: generation {g + 1}/{e.generations}")
@@ -307,30 +510,14 @@ def evaluate_models(
                 score = _kde(gen_spaces[s], truth_spaces[s], config)
                 per_space[s].append(score.mean)
                 bandwidths[s].append(score.search.bandwidth)
-            sp = speeds(gen)
-            still.append(still_fraction(sp, masks))
-            tv.append(total_variation(speed_histogram(sp), truth_hist))
-            w1.append(wasserstein_distance(np.concatenate(sp), np.concatenate(truth_speed)))
-            if classifier is not None and truth_classes is not None:
-                shares = gesture_modes.mode_histogram(classifier, gen)
-                for c, v in shares.items():
-                    classes.setdefault(c, []).append(v)
-                class_tv.append(0.5 * sum(abs(shares[c] - truth_classes[c]) for c in shares))
             if g == 0:
-                plots["models"][model.label] = sp
-        results["models"][model.label] = {
-            "deterministic": model.deterministic,
-            "kde": {s: {**_mean_sem(per_space[s]), "bandwidths": bandwidths[s]} for s in SPACES},
-            "still_voiced": _mean_sem(still),
-            "speed_hist_tv": _mean_sem(tv),
-            "speed_w1_cm_s": _mean_sem(w1),
-            "diversity_cm": diversity_across_seeds(generations),
-        }
-        if classes:
-            results["models"][model.label]["gesture_classes"] = {
-                c: float(np.mean(v)) for c, v in classes.items()
-            }
-            results["models"][model.label]["gesture_class_tv"] = _mean_sem(class_tv)
+                plots["models"][model.label] = speeds(gen)
+        entry = coverage(generations)
+        entry["kde"] = {s: {**_mean_sem(per_space[s]), "bandwidths": bandwidths[s]} for s in SPACES}
+        if "reference" in results["fair"]:
+            ref = results["fair"]["reference"]["kde_fixed"]
+            entry["gap_fixed"] = {s: ref[s]["mean"] - entry["kde_fixed"][s]["mean"] for s in SPACES}
+        results["models"][model.label] = {"deterministic": model.deterministic, **entry}
     results["_plots"] = plots
     return results
 
@@ -355,9 +542,21 @@ def _fmt(stat: dict[str, float], digits: int = 2, scale: float = 1.0) -> str:
     return f"{mean:.{digits}f} ± {sem:.{digits}f}"
 
 
+def _row(label: str, cells: list[str]) -> str:
+    return f"| {label} | " + " | ".join(cells) + " |"
+
+
 def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str:
     gt = results["ground_truth"]
     models = results["models"]
+    fair = results.get("fair", {})
+    ref = fair.get("reference")
+    dash = ["–"] * len(SPACES)
+
+    def fixed(m: dict[str, Any]) -> list[str]:
+        return [_fmt(m["kde_fixed"][s]) for s in SPACES] if "kde_fixed" in m else dash
+
+    bw = fair.get("bandwidths", {})
     lines = [
         f"# {title}",
         "",
@@ -367,32 +566,45 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
         "",
         "## KDE log-likelihood of the ground truth (nats per frame, higher is better)",
         "",
-        "| | " + " | ".join(f"{s} ({SPACE_UNITS[s]})" for s in SPACES) + " |",
-        "|---|" + "---|" * len(SPACES),
-        "| ground truth on itself | "
-        + " | ".join(f"{gt['kde_self'][s]['mean']:.2f}" for s in SPACES)
+        "Fixed bandwidth (the fair protocol): a KDE of each generation at one bandwidth per space, "
+        f"chosen once by CV on the {fair.get('source', '?')} ("
+        + ", ".join(f"{s} {bw[s]:.3g}" for s in SPACES if s in bw)
+        + f"), the same for every row; rotations on the {len(fair.get('live_rotation_dims', []))} "
+        "live dimensions. Paper protocol: the bandwidth by CV on each row's own frames, all 36 "
+        "rotation dimensions.",
+        "",
+        "| | "
+        + " | ".join(f"{s} fixed" for s in SPACES)
+        + " | "
+        + " | ".join(f"{s} paper" for s in SPACES)
         + " |",
-        "| ground truth, leave-one-out | "
-        + " | ".join(f"{gt['kde_leave_one_out'][s]['mean']:.2f}" for s in SPACES)
-        + " |",
+        "|---|" + "---|" * (2 * len(SPACES)),
+        _row("ground truth on itself", dash + [f"{gt['kde_self'][s]['mean']:.2f}" for s in SPACES]),
+        _row(
+            "ground truth, leave-one-out",
+            dash + [f"{gt['kde_leave_one_out'][s]['mean']:.2f}" for s in SPACES],
+        ),
     ]
     if "kde_train_split" in gt:
         lines.append(
-            "| ground truth of the train split | "
-            + " | ".join(f"{gt['kde_train_split'][s]['mean']:.2f}" for s in SPACES)
-            + " |"
+            _row(
+                "ground truth of the train split",
+                dash + [f"{gt['kde_train_split'][s]['mean']:.2f}" for s in SPACES],
+            )
         )
+    if ref is not None:
+        lines.append(_row("re-sampled corpus generator (reference)", fixed(ref) + dash))
     for label, m in models.items():
-        lines.append(f"| {label} | " + " | ".join(_fmt(m["kde"][s]) for s in SPACES) + " |")
+        lines.append(_row(label, fixed(m) + [_fmt(m["kde"][s]) for s in SPACES]))
     for label, m in models.items():
+        paper_gap = [f"{gt['kde_self'][s]['mean'] - m['kde'][s]['mean']:.2f}" for s in SPACES]
+        fixed_gap = [f"{m['gap_fixed'][s]:.2f}" for s in SPACES] if "gap_fixed" in m else dash
         lines.append(
-            f"| gap GT on itself - {label} | "
-            + " | ".join(f"{gt['kde_self'][s]['mean'] - m['kde'][s]['mean']:.2f}" for s in SPACES)
-            + " |"
+            _row(f"gap to {label} (fixed: reference; paper: GT on itself)", fixed_gap + paper_gap)
         )
     lines += [
         "",
-        "Bandwidths (CV on generated frames): "
+        "Paper-protocol bandwidths (CV on generated frames): "
         + "; ".join(
             f"{label}: "
             + ", ".join(f"{s} {np.mean(m['kde'][s]['bandwidths']):.3g}" for s in SPACES)
@@ -401,14 +613,24 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
         "",
         "## Mode coverage",
         "",
-        "| | still while voiced (%) | speed histogram TV | speed W1 (cm/s) | diversity (cm) |",
-        "|---|---|---|---|---|",
-        f"| ground truth | {100 * gt['still_voiced']:.1f} | 0 | 0 | {gt['diversity_cm']:.2f} |",
+        "| | still while voiced (%) | still in silence (%) | median speed voiced (cm/s) "
+        "| speed histogram TV | speed W1 (cm/s) | diversity (cm) |",
+        "|---|---|---|---|---|---|---|",
+        f"| ground truth | {100 * gt['still_voiced']:.1f} | "
+        f"{100 * gt.get('still_silence', float('nan')):.1f} | "
+        f"{gt.get('median_speed_voiced_cm_s', float('nan')):.1f} | 0 | 0 | "
+        f"{gt['diversity_cm']:.2f} |",
     ]
-    for label, m in models.items():
+    rows = ([("re-sampled corpus generator (reference)", ref)] if ref is not None else []) + list(
+        models.items()
+    )
+    for label, m in rows:
         lines.append(
-            f"| {label} | {_fmt(m['still_voiced'], 1, 100.0)} | {_fmt(m['speed_hist_tv'], 3)} | "
-            f"{_fmt(m['speed_w1_cm_s'], 1)} | {m['diversity_cm']:.2f} |"
+            f"| {label} | {_fmt(m['still_voiced'], 1, 100.0)} | "
+            f"{_fmt(m['still_silence'], 1, 100.0) if 'still_silence' in m else '–'} | "
+            f"{_fmt(m['median_speed_voiced_cm_s'], 1) if 'median_speed_voiced_cm_s' in m else '–'}"
+            f" | {_fmt(m['speed_hist_tv'], 3)} | {_fmt(m['speed_w1_cm_s'], 1)} | "
+            f"{m['diversity_cm']:.2f} |"
         )
     if "gesture_classes" in gt:
         names = list(gt["gesture_classes"])
@@ -422,7 +644,7 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
             + " | ".join(f"{100 * gt['gesture_classes'][c]:.1f}%" for c in names)
             + " | 0 |",
         ]
-        for label, m in models.items():
+        for label, m in rows:
             if "gesture_classes" in m:
                 lines.append(
                     f"| {label} | "
@@ -431,9 +653,10 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
                 )
     lines += [
         "",
-        f"Still: effector speed below {motion_stats.STILL_SPEED_CM_S} cm/s. Diversity: hand-tip "
-        "distance between two generations for the same audio (ground truth: between takes of "
-        "the same utterance).",
+        f"Still: effector speed below {motion_stats.STILL_SPEED_CM_S} cm/s; silence: at least "
+        f"{motion_stats.SILENCE_MARGIN_S} s from speech. The reference's TVs are the floors a "
+        "perfect model reaches. Diversity: hand-tip distance between two generations for the "
+        "same audio (ground truth: between takes of the same utterance).",
         "",
         "![Effector speed distribution](fig4_speed_histogram.png)",
         "",

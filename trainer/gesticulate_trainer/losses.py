@@ -51,23 +51,32 @@ def critic_losses(
     fake: torch.Tensor,
     alpha: torch.Tensor,
     lambda_gp: float,
+    separate: bool = False,
+    gp_batch: int = 0,
 ) -> dict[str, torch.Tensor]:
     """Critic loss with gradient penalty on motion interpolated between `real` and `fake`.
 
-    Real, fake and interpolated motion go through the critic as one batch (one forward pass, so
-    a DistributedDataParallel critic sees exactly one forward per backward); the critic scores
-    each sample independently (LayerNorm, no BatchNorm), so this equals three separate passes.
+    Joint (`separate=False`): real, fake and interpolated motion go through the critic as one
+    batch (one forward pass, so a DistributedDataParallel critic sees exactly one forward per
+    backward). Separate: real and fake in one forward, the interpolates in their own, so the
+    penalty's double backward runs over the interpolates' rows only; the critic scores each
+    sample independently (LayerNorm, no BatchNorm), so both give the same loss. `gp_batch` > 0
+    takes the penalty on the first `gp_batch` interpolates only (a cheaper, noisier estimate).
     Returns "loss" (to minimise), "wasserstein" and "gradient_penalty".
     """
     batch = real.shape[0]
-    interpolated = (alpha * real + (1.0 - alpha) * fake.detach()).requires_grad_(True)
-    motion = torch.cat([real, fake.detach(), interpolated], dim=0)
-    scores = critic(audio.repeat(3, 1, 1), motion)
-    real_scores, fake_scores, mixed_scores = (
-        scores[:batch],
-        scores[batch : 2 * batch],
-        scores[2 * batch :],
+    k = batch if gp_batch <= 0 else min(gp_batch, batch)
+    interpolated = (alpha[:k] * real[:k] + (1.0 - alpha[:k]) * fake[:k].detach()).requires_grad_(
+        True
     )
+    if separate:
+        scores = critic(audio.repeat(2, 1, 1), torch.cat([real, fake.detach()], dim=0))
+        mixed_scores = critic(audio[:k], interpolated)
+    else:
+        motion = torch.cat([real, fake.detach(), interpolated], dim=0)
+        scores = critic(torch.cat([audio, audio, audio[:k]], dim=0), motion)
+        mixed_scores = scores[2 * batch :]
+    real_scores, fake_scores = scores[:batch], scores[batch : 2 * batch]
     (gradients,) = torch.autograd.grad(
         mixed_scores.sum(), interpolated, create_graph=True, retain_graph=True
     )

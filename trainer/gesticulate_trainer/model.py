@@ -56,6 +56,11 @@ class Generator(nn.Module):
 
     Inputs: `audio` (B, T, F), `z` (B, noise_dim), `seed` (B, T, 36) holding the previous chunk's
     last `seed_frames` frames and zeros after them. Output: (B, T, 36), normalised units.
+
+    Dropout (`config.dropout`) follows each LayerNorm and acts in train mode only; the trainer
+    makes its fakes in eval mode by default (`train.fake_mode`). Constant motion dimensions
+    (`set_constant_dims`) are exactly 0 in the output: their output-layer rows are zero and a
+    non-persistent mask (not part of the state dict or the export) keeps them so in training.
     """
 
     def __init__(self, config: GeneratorConfig | None = None) -> None:
@@ -74,6 +79,25 @@ class Generator(nn.Module):
             nn.LeakyReLU(LEAKY_SLOPE),
             nn.Linear(c.out_hidden, c.pose_dim),
         )
+        self.register_buffer("live_mask", torch.ones(c.pose_dim), persistent=False)
+
+    @property
+    def constant_dims(self) -> tuple[int, ...]:
+        return tuple(int(i) for i in torch.nonzero(self.live_mask == 0).flatten())
+
+    @torch.no_grad()
+    def set_constant_dims(self, dims: tuple[int, ...] | list[int]) -> None:
+        """Pins output dimensions `dims` to 0 (the dataset mean, in normalised units): zeroes
+        their rows of the output layer (what the export carries to the Rust generators) and
+        masks them in `forward` (so training cannot move them). Call after loading weights."""
+        dims = [int(d) for d in dims]
+        if any(not 0 <= d < self.config.pose_dim for d in dims):
+            raise ValueError(f"constant dims {dims} outside 0..{self.config.pose_dim - 1}")
+        self.live_mask.fill_(1.0)
+        self.live_mask[dims] = 0.0
+        last = self.out_net[-1]
+        last.weight[dims] = 0.0
+        last.bias[dims] = 0.0
 
     def _bigru(self, gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
         """A bidirectional GRU layer with the two directions summed (not concatenated)."""
@@ -88,7 +112,7 @@ class Generator(nn.Module):
         x = torch.cat([a, n, seed], dim=-1)
         x = self.dropout(self.norm1(self._bigru(self.gru1, x)))
         x = self.dropout(self.norm2(self._bigru(self.gru2, x)))
-        return self.out_net(x)
+        return self.out_net(x) * self.live_mask
 
 
 @dataclass(frozen=True)

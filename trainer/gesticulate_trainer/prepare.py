@@ -24,7 +24,8 @@ Output folder:
   files concatenated; `offsets` (files + 1,) the first frame of each file; `file_ids`; `labels`
   (frames,) int16 family ids, -1 where the corpus has no labels;
 - `stats.json`: per-dimension mean and std over the train frames, audio and motion separately
-  (std below 1e-4, a dimension that never changes, is stored as 1);
+  (std below 1e-4, a dimension that never changes, is stored as 1), and `motion_constant`, the
+  indices of those constant motion dimensions (the generator outputs their mean exactly);
 - `dataset.json`: format version, feature and joint names, fps, the split rule and its lists;
 - `summary.json`: files, frames and hours per split (also printed).
 """
@@ -196,6 +197,13 @@ def split_pairs(
     }
 
 
+def constant_dims(x: np.ndarray) -> list[int]:
+    """Indices of the columns of `x` whose std is below STD_FLOOR (none for no rows)."""
+    if not len(x):
+        return []
+    return [int(i) for i in np.flatnonzero(x.std(axis=0) < STD_FLOOR)]
+
+
 def _stats(x: np.ndarray) -> tuple[list[float], list[float]]:
     mean = x.mean(axis=0) if len(x) else np.zeros(x.shape[1])
     std = x.std(axis=0) if len(x) else np.ones(x.shape[1])
@@ -273,6 +281,7 @@ def prepare(
         "joint_names": list(skeleton.MODEL_JOINTS),
         "motion_mean": motion_mean,
         "motion_std": motion_std,
+        "motion_constant": constant_dims(train_motion),
         "frames": int(len(train_audio)),
     }
     (out_dir / "stats.json").write_text(json.dumps(stats, indent=1))

@@ -10,6 +10,17 @@ previous chunk would have ended with), zeros after them. A fraction of windows
 (`first_chunk_fraction`) instead starts at a file start with an all-zero seed, as the first
 chunk of a synthesis does, and gets no continuity loss.
 
+The critic judges fakes from the generator in the mode the exported model runs in (eval mode,
+no dropout; `train.fake_mode = "train"` restores the authors' train-mode fakes), and the
+generator's adversarial loss is taken on eval-mode fakes too. Constant motion dimensions (the
+dataset's `motion_constant`) are pinned to 0 in normalised units, i.e. to the mean
+(`Generator.set_constant_dims`). Motion is scaled per `data.motion_scale` (`scaling`); a run
+that starts from an export trained with another scaling folds the difference into its weights.
+
+best.pt is the checkpoint with the highest `dev_fair_sum`: the fixed-bandwidth KDE (against
+the re-sampled corpus generator, `evaluate.FairReference`) summed over rotations, positions and
+velocities of one dev generation.
+
 Reproducibility: which windows a step uses is a pure function of (seed, step, critic
 iteration), and all other randomness (z, gradient-penalty alphas, dropout) comes from RNGs whose
 states the checkpoint holds, so `--resume` continues bit for bit on the CPU.
@@ -36,7 +47,7 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from gesticulate_trainer import losses
+from gesticulate_trainer import losses, scaling
 from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
 from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
@@ -145,11 +156,18 @@ def set_rng_state(state: dict[str, Any], noise: torch.Generator) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-def init_from_export(generator: Generator, manifest_path: Path) -> None:
+BEST_METRIC = "dev_fair_sum"
+
+
+def init_from_export(
+    generator: Generator, manifest_path: Path, motion_std: np.ndarray | None = None
+) -> bool:
     """Loads an export's generator weights into `generator` (train.init_generator): the same
-    in every process, so data-parallel replicas start identical."""
+    in every process, so data-parallel replicas start identical. With `motion_std` (this run's
+    motion scale) and an export scaled otherwise, folds the change of scale into the weights
+    (`scaling.fold_motion_scale`); returns whether it did."""
     try:
-        exported, _ = load_exported(manifest_path)
+        exported, manifest = load_exported(manifest_path)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise TrainError(f"train.init_generator: cannot read {manifest_path}: {error}") from error
     # Dropout is a training choice, not a shape: a fine-tuning run may change it.
@@ -159,6 +177,13 @@ def init_from_export(generator: Generator, manifest_path: Path) -> None:
             f"this run's model section gives {generator.config}"
         )
     generator.load_state_dict(exported.state_dict())
+    if motion_std is None:
+        return False
+    old = np.asarray(manifest["motion"]["std"], dtype=np.float64)
+    if old.shape == motion_std.shape and np.allclose(old, motion_std, rtol=1e-6, atol=0.0):
+        return False
+    scaling.fold_motion_scale(generator, old, motion_std)
+    return True
 
 
 def describe_corpus(dataset: Path) -> str:
@@ -232,7 +257,13 @@ class Trainer:
         dataset = Path(config.data.dataset)
         if not config.data.dataset:
             raise TrainError("no dataset: give --dataset DIR or set data.dataset")
-        self.stats = load_stats(dataset)
+        stats = load_stats(dataset)
+        self.stats = replace(
+            stats,
+            motion_std=scaling.motion_scales(
+                stats.motion_std, stats.motion_constant, config.data.motion_scale
+            ),
+        )
         self.features = len(config.data.features)
         if list(self.stats.audio_feature_names[: self.features]) != list(config.data.features):
             raise TrainError(
@@ -249,7 +280,10 @@ class Trainer:
         torch.manual_seed(t.seed)  # identical initial weights in every process
         self.generator = Generator(config.generator_config())
         if t.init_generator:
-            init_from_export(self.generator, Path(t.init_generator))
+            init_from_export(
+                self.generator, Path(t.init_generator), self.stats.motion_std.astype(np.float64)
+            )
+        self.generator.set_constant_dims(self.stats.motion_constant)
         self.generator.to(self.device)
         self.critic = Critic(config.critic_config()).to(self.device) if self.wgan else None
         betas = (t.adam_beta1, t.adam_beta2)
@@ -275,8 +309,9 @@ class Trainer:
 
         self.step = 0
         self.elapsed_s = 0.0
-        self.best: dict[str, Any] = {"metric": "dev_kde_rotations", "value": None, "step": None}
+        self.best: dict[str, Any] = {"metric": BEST_METRIC, "value": None, "step": None}
         self.corpus = describe_corpus(dataset)
+        self.fair: Any = None  # evaluate.FairReference of the dev split, built at first use
 
     # -- one step -------------------------------------------------------------------------
 
@@ -294,18 +329,32 @@ class Trainer:
 
     def train_step(self) -> dict[str, float]:
         t, s = self.config.train, self.config.model.seed_frames
-        self.generator.train()
+        # Fakes in the mode the exported model runs in (eval: no dropout), unless configured
+        # otherwise; the baseline always trains in train mode (dropout as configured).
+        self.generator.train(not self.wgan or t.fake_mode == "train")
         out: dict[str, float] = {}
         if self.wgan:
             assert self.critic is not None and self.c_model is not None and self.opt_c is not None
             self.critic.train()
-            for i in range(t.n_critic):
-                audio, real, first = self._batch(i)
+            # A fresh critic against a trained generator (fine-tuning) first catches up: extra
+            # critic-only updates before the run's first generator update.
+            warmup = t.critic_warmup if self.step == 0 else 0
+            for i in range(warmup + t.n_critic):
+                audio, real, first = self._batch(i - warmup if i >= warmup else t.n_critic + i)
                 seed = seed_poses(real, first, s)
                 with torch.no_grad():
                     fake = self.g_model(audio, self._noise(len(real)), seed)
                 alpha = losses.interpolation_alpha(len(real), t.gp_alpha, self.noise, self.device)
-                c = losses.critic_losses(self.c_model, audio, real, fake, alpha, t.lambda_gp)
+                c = losses.critic_losses(
+                    self.c_model,
+                    audio,
+                    real,
+                    fake,
+                    alpha,
+                    t.lambda_gp,
+                    separate=t.gp_forward == "separate" and not self.dist.enabled,
+                    gp_batch=t.gp_batch,
+                )
                 self.opt_c.zero_grad(set_to_none=True)
                 c["loss"].backward()
                 self.opt_c.step()
@@ -365,6 +414,7 @@ class Trainer:
                 "audio_std": self.stats.audio_std[: self.features].tolist(),
                 "motion_mean": self.stats.motion_mean.tolist(),
                 "motion_std": self.stats.motion_std.tolist(),
+                "motion_constant": list(self.stats.motion_constant),
             },
         }
 
@@ -387,6 +437,8 @@ class Trainer:
         self.step = int(state["step"])
         self.elapsed_s = float(state.get("elapsed_s", 0.0))
         self.best = dict(state["best"])
+        if self.best.get("metric") != BEST_METRIC:  # a run from before the fair protocol
+            self.best = {"metric": BEST_METRIC, "value": None, "step": None}
         if state["world_size"] == self.dist.world_size == len(state["rng"]):
             set_rng_state(state["rng"][self.dist.rank], self.noise)
         elif self.dist.is_main:
@@ -399,9 +451,20 @@ class Trainer:
 
     def evaluate_dev(self) -> dict[str, float]:
         """The periodic dev-set KDE (one generation, fixed noise); rank 0 only."""
-        from gesticulate_trainer.evaluate import dev_scores
+        from gesticulate_trainer.evaluate import FairReference, dev_scores
 
-        return dev_scores(self.generator, self.dev_split, self.stats, self.config, self.device)
+        if self.fair is None and self.dev_split.file_ids:
+            # One generation of the reference suffices to choose the bandwidths.
+            self.fair = FairReference.build(
+                self.dev_split,
+                self.stats.motion_constant,
+                self.config,
+                self.config.eval.dev_max_files,
+                generations=1,
+            )
+        return dev_scores(
+            self.generator, self.dev_split, self.stats, self.config, self.device, self.fair
+        )
 
     # -- the loop ---------------------------------------------------------------------------
 
@@ -496,11 +559,11 @@ class Trainer:
         log.write(json.dumps(record) + "\n")
         log.flush()
         board.scalars({f"dev/{k}": v for k, v in scores.items()}, self.step)
-        value = scores.get("dev_kde_rotations")
+        value = scores.get(BEST_METRIC)
         improved = value is not None and np.isfinite(value)
         improved = improved and (self.best["value"] is None or value > self.best["value"])
         if improved:
-            self.best = {"metric": "dev_kde_rotations", "value": float(value), "step": self.step}
+            self.best = {"metric": BEST_METRIC, "value": float(value), "step": self.step}
         if self.dist.enabled:
             dist.barrier()
         if improved:

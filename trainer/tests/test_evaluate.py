@@ -9,6 +9,8 @@ from _training_data import build_tiny_dataset, tiny_config
 
 from gesticulate_trainer import evaluate
 from gesticulate_trainer.cli import main
+from gesticulate_trainer.config import Config
+from gesticulate_trainer.dataset import Split
 from gesticulate_trainer.export import TINY_CONFIG
 from gesticulate_trainer.model import Generator
 from gesticulate_trainer.synthesis import chunk_count, crossfade_weights, synthesize
@@ -69,6 +71,79 @@ def test_mode_coverage_metrics_on_known_motion():
     assert evaluate.diversity_across_seeds([[still], [moved]]) > 5.0
 
 
+def speech_features(frames: int = 240, seed: int = 0) -> np.ndarray:
+    """(frames, 3) model features of two stretches of speech with prosodic peaks."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(frames) / 20.0
+    speech = ((t > 1.0) & (t < 4.5)) | ((t > 6.0) & (t < 10.0))
+    wiggle = 8.0 * np.sin(2 * np.pi * 1.7 * t) + rng.normal(0, 1, frames)
+    power = np.where(speech, -25.0 + wiggle, -70.0)
+    f0 = np.where(speech, 48.0 + 4.0 * np.sin(2 * np.pi * 0.9 * t), 0.0)
+    return np.stack([power, f0, speech.astype(np.float64)], axis=1).astype(np.float32)
+
+
+def labelled_split(files: int = 2) -> Split:
+    audio = [speech_features(240 + 20 * i, seed=i) for i in range(files)]
+    offsets = np.cumsum([0] + [len(a) for a in audio])
+    frames = int(offsets[-1])
+    return Split(
+        audio=np.concatenate(audio),
+        motion=np.zeros((frames, 36), dtype=np.float32),
+        labels=np.zeros(frames, dtype=np.int16),
+        offsets=offsets,
+        file_ids=tuple(f"{i:05d}" for i in range(files)),
+    )
+
+
+def test_reference_is_the_corpus_generator_deterministic_per_seed_and_different_across_seeds():
+    split = labelled_split()
+    a = evaluate.reference_generations(split, 3, seed=11)
+    b = evaluate.reference_generations(split, 3, seed=11)
+    c = evaluate.reference_generations(split, 1, seed=12)
+    assert len(a) == 3 and [len(m) for m in a[0]] == [240, 260]
+    for ga, gb in zip(a, b, strict=True):
+        for x, y in zip(ga, gb, strict=True):
+            assert x.shape == (len(x), 36) and np.array_equal(x, y)
+    # Generations differ from each other and from another seed's, file by file.
+    for i in range(2):
+        assert np.abs(a[0][i] - a[1][i]).max() > 0.01
+        assert np.abs(a[0][i] - c[0][i]).max() > 0.01
+    # It is the corpus' gesture generator: file i of generation g is generate() with
+    # default_rng([seed, g, i]) on that file's features.
+    from gesticulate_trainer.synth import gestures
+
+    direct = gestures.generate(
+        split.file(1)[0].astype(np.float64), np.random.default_rng([11, 2, 1]), frames=260
+    )
+    np.testing.assert_array_equal(a[2][1], direct.rotvecs.reshape(260, 36).astype(np.float32))
+    # The corpus holds the shoulder x/y and hand x/z rotations at exactly 0.
+    pooled = np.concatenate(a[0])
+    assert np.all(pooled[:, [12, 13, 21, 23, 24, 25, 33, 35]] == 0.0)
+
+
+def test_fair_reference_scores_every_model_at_its_own_fixed_bandwidths():
+    split = labelled_split()
+    reference = evaluate.reference_generations(split, 2, seed=5)
+    split = Split(
+        split.audio, np.concatenate(reference[1]), split.labels, split.offsets, split.file_ids
+    )
+    config = Config()
+    constant = [12, 13, 21, 23, 24, 25, 33, 35]
+    fair = evaluate.FairReference.build(split, constant, config, generations=2)
+    assert fair.source == "resampled corpus generator" and len(fair.live) == 28
+    assert fair.truth["rotations"].shape[1] == 28
+    # The truth is generation 1 itself, so it scores higher than generation 0 or a still body.
+    own = fair.score(evaluate.reference_generations(split, 2, seed=5)[1], config)
+    other = fair.score(fair.generations[0], config)
+    still = fair.score([np.zeros_like(m) for m in fair.generations[0]], config)
+    for s in evaluate.SPACES:
+        assert own[s] > other[s] > still[s]
+    # Without the corpus generator the bandwidths come from the ground truth itself.
+    config.eval.reference = "ground_truth"
+    plain = evaluate.FairReference.build(split, constant, config)
+    assert plain.source == "ground truth" and plain.generations == []
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("eval")
@@ -103,9 +178,25 @@ def test_eval_reports_wgan_and_baseline_side_by_side(runs, capsys):
     assert all(np.isfinite(w["kde"][s]["mean"]) for s in evaluate.SPACES)
     assert b["diversity_cm"] == 0.0 and w["diversity_cm"] > 0.0  # z = 0 vs noise
     assert b["kde"]["rotations"]["values"][0] == b["kde"]["rotations"]["values"][1]
+    # The fair protocol: the re-sampled reference, one bandwidth per space for every model.
+    fair = results["fair"]
+    assert fair["source"] == "resampled corpus generator"
+    assert len(fair["live_rotation_dims"]) == 36 - 8
+    ref = fair["reference"]
+    assert len(ref["kde_fixed"]["rotations"]["values"]) == 2
+    for s in evaluate.SPACES:
+        assert fair["bandwidths"][s] > 0
+        assert w["gap_fixed"][s] == pytest.approx(
+            ref["kde_fixed"][s]["mean"] - w["kde_fixed"][s]["mean"]
+        )
+        # The tiny, barely trained models are far from the data process.
+        assert ref["kde_fixed"][s]["mean"] > w["kde_fixed"][s]["mean"]
+    assert 0.0 < ref["still_voiced"]["mean"] < 1.0 and ref["still_silence"]["mean"] > 0.8
+    assert 0.0 <= ref["speed_hist_tv"]["mean"] < w["speed_hist_tv"]["mean"]
     report = (out / "report.md").read_text()
     assert "| WGAN |" in report and "| L1 |" in report and "still while voiced" in report
-    assert "gap GT on itself - WGAN" in report and "ground truth of the train split" in report
+    assert "re-sampled corpus generator (reference)" in report and "rotations fixed" in report
+    assert "gap to WGAN" in report and "ground truth of the train split" in report
 
 
 def test_eval_errors_are_messages(tmp_path, capsys):

@@ -1,9 +1,12 @@
 """WGAN-GP and continuity losses against hand-computed values."""
 
+from pathlib import Path
+
 import torch
 import torch.nn.functional as F  # noqa: N812
 
 from gesticulate_trainer import losses
+from gesticulate_trainer.model import Critic
 
 
 def linear_critic(weight):
@@ -71,3 +74,50 @@ def test_reconstruction_losses():
     a, b = torch.zeros(2, 3), torch.full((2, 3), 2.0)
     assert losses.reconstruction_loss(a, b, "l1").item() == 2.0
     assert losses.reconstruction_loss(a, b, "mse").item() == 4.0
+
+
+def _critic_and_batch(batch: int = 6):
+    from gesticulate_trainer.config import load_config
+
+    config = load_config(
+        Path(__file__).resolve().parents[1] / "configs" / "tiny.toml", []
+    ).critic_config()
+    torch.manual_seed(0)
+    critic = Critic(config).double()
+    g = torch.Generator().manual_seed(2)
+    audio = torch.randn(batch, 34, 3, generator=g, dtype=torch.float64)
+    real = torch.randn(batch, 34, 36, generator=g, dtype=torch.float64)
+    fake = torch.randn(batch, 34, 36, generator=g, dtype=torch.float64)
+    alpha = losses.interpolation_alpha(batch, "sample", g, "cpu").double()
+    return critic, audio, real, fake, alpha
+
+
+def _loss_and_grads(critic, *args, **kwargs):
+    critic.zero_grad(set_to_none=True)
+    out = losses.critic_losses(critic, *args, lambda_gp=10.0, **kwargs)
+    out["loss"].backward()
+    return out, [p.grad.clone() for p in critic.parameters()]
+
+
+def test_gradient_penalty_on_its_own_forward_gives_the_joint_loss_and_gradients():
+    critic, audio, real, fake, alpha = _critic_and_batch()
+    joint, g_joint = _loss_and_grads(critic, audio, real, fake, alpha, separate=False)
+    own, g_own = _loss_and_grads(critic, audio, real, fake, alpha, separate=True)
+    for key in ("loss", "wasserstein", "gradient_penalty"):
+        torch.testing.assert_close(own[key], joint[key], rtol=1e-10, atol=1e-12)
+    for a, b in zip(g_own, g_joint, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-8, atol=1e-10)
+    assert joint["gradient_penalty"] > 0  # a real penalty, not a trivial zero
+
+
+def test_gradient_penalty_on_a_sub_batch_uses_only_its_rows():
+    critic, audio, real, fake, alpha = _critic_and_batch()
+    sub, _ = _loss_and_grads(critic, audio, real, fake, alpha, separate=True, gp_batch=2)
+    first_two, _ = _loss_and_grads(critic, audio[:2], real[:2], fake[:2], alpha[:2], separate=True)
+    whole, _ = _loss_and_grads(critic, audio, real, fake, alpha, separate=True)
+    torch.testing.assert_close(sub["gradient_penalty"], first_two["gradient_penalty"])
+    torch.testing.assert_close(sub["wasserstein"], whole["wasserstein"])
+    assert abs(sub["gradient_penalty"].item() - whole["gradient_penalty"].item()) > 1e-6
+    # The joint forward with a sub-batch takes the same rows.
+    joint_sub, _ = _loss_and_grads(critic, audio, real, fake, alpha, separate=False, gp_batch=2)
+    torch.testing.assert_close(joint_sub["loss"], sub["loss"], rtol=1e-10, atol=1e-12)

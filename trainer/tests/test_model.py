@@ -1,7 +1,11 @@
 """The generator and critic follow DESIGN.md 5-6."""
 
+from dataclasses import replace
+
+import pytest
 import torch
 
+from gesticulate_trainer.export import TINY_CONFIG
 from gesticulate_trainer.model import (
     Critic,
     CriticConfig,
@@ -120,3 +124,47 @@ def test_velocity_critic_sees_frame_differences():
     hold = pose[:, :1].expand(-1, 34, -1)
     assert torch.allclose(moving(audio, hold), plain(audio, hold), atol=1e-6)
     assert not torch.allclose(moving(audio, pose), plain(audio, pose), atol=1e-3)
+
+
+@pytest.mark.parametrize("rate", [0.0, 0.3])
+def test_dropout_is_the_configured_rate_in_train_mode_and_off_in_eval_mode(rate):
+    config = replace(TINY_CONFIG, dropout=rate)
+    torch.manual_seed(0)
+    model = Generator(config)
+    audio = torch.randn(64, config.chunk_frames, config.audio_dim)
+    z, seed = torch.randn(64, config.noise_dim), torch.zeros(64, config.chunk_frames, 36)
+    captured = []
+    model.dropout.register_forward_hook(lambda m, i, o: captured.append((i[0], o)))
+    model.train()
+    a, b = model(audio, z, seed), model(audio, z, seed)
+    x, y = captured[0]
+    dropped = (y == 0) & (x != 0)
+    assert dropped.float().mean().item() == pytest.approx(rate, abs=0.01)
+    kept = y != 0
+    torch.testing.assert_close(y[kept], x[kept] / (1 - rate))  # inverted dropout
+    assert torch.equal(a, b) == (rate == 0.0)
+    model.eval()
+    c, d = model(audio, z, seed), model(audio, z, seed)
+    assert torch.equal(c, d)
+    if rate == 0.0:
+        assert torch.equal(a, c)
+
+
+def test_constant_dims_are_exactly_zero_and_get_no_gradient():
+    torch.manual_seed(1)
+    model = Generator(TINY_CONFIG)
+    model.set_constant_dims([12, 35])
+    assert model.constant_dims == (12, 35)
+    assert "live_mask" not in model.state_dict()  # not exported: the Rust loader reads weights
+    audio = torch.randn(3, TINY_CONFIG.chunk_frames, TINY_CONFIG.audio_dim)
+    seed = torch.randn(3, TINY_CONFIG.chunk_frames, 36)
+    out = model(audio, torch.randn(3, TINY_CONFIG.noise_dim), seed)
+    assert torch.all(out[..., [12, 35]] == 0) and torch.all(out[..., :12] != 0)
+    out.square().sum().backward()
+    last = model.out_net[-1]
+    assert torch.all(last.weight.grad[[12, 35]] == 0) and torch.all(last.bias.grad[[12, 35]] == 0)
+    assert last.bias.grad[0] != 0
+    # Even weights loaded afterwards (a fine-tune from an old export) cannot move them.
+    with torch.no_grad():
+        last.bias.fill_(0.5)
+    assert torch.all(model(audio, torch.randn(3, TINY_CONFIG.noise_dim), seed)[..., 12] == 0)

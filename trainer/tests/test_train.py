@@ -66,8 +66,13 @@ def test_tiny_wgan_trains_and_its_losses_move(wgan_run, dataset):
     dev = _records(run, "dev")
     assert [r["step"] for r in dev] == [20, 40]
     assert all(np.isfinite(r["dev_kde_rotations"]) for r in dev)
+    # best.pt is picked by the fixed-bandwidth measure (the three spaces summed).
+    for r in dev:
+        parts = [r[f"dev_fair_{s}"] for s in ("rotations", "positions", "velocities")]
+        assert r["dev_fair_sum"] == pytest.approx(sum(parts))
     best = load_checkpoint(run / "best.pt")
-    assert best["best"]["value"] == max(r["dev_kde_rotations"] for r in dev)
+    assert best["best"]["metric"] == "dev_fair_sum"
+    assert best["best"]["value"] == max(r["dev_fair_sum"] for r in dev)
     assert best["step"] == best["best"]["step"]
     assert (run / "last.pt").is_file()
     assert any((run / "tensorboard").iterdir())
@@ -219,3 +224,106 @@ def test_a_run_can_start_from_an_export(wgan_run, dataset, tmp_path):
     missing = tiny_config(dataset, f'train.init_generator="{tmp_path / "none.json"}"')
     with pytest.raises(TrainError, match="cannot read"):
         Trainer(missing, tmp_path / "missing", progress=False)
+
+
+def test_constant_dims_stay_exactly_constant_through_train_export_and_the_rust_generators(
+    wgan_run, dataset, tmp_path
+):
+    """The dataset marks the dims the corpus never moves; the trained generator outputs 0 there
+    in normalised units, the f16 export's golden outputs and a synthesis de-normalise to exactly
+    the manifest mean, and so do the Rust generators reading the export."""
+    stats = load_stats(dataset)
+    assert stats.motion_constant == (12, 13, 21, 23, 24, 25, 33, 35)
+    run, _ = wgan_run
+    state = load_checkpoint(run / "last.pt")
+    assert state["stats"]["motion_constant"] == list(stats.motion_constant)
+    assert generator_from_checkpoint(state).constant_dims == stats.motion_constant
+    out = tmp_path / "export"
+    rc = main(
+        ["train", "--run-dir", str(run), "--resume", "--quiet", "--export", str(out)]
+        + ["--name", "m", "--dtype", "f16"]
+    )
+    assert rc == 0
+    dims = list(stats.motion_constant)
+    weights = load_file(str(out / "m.safetensors"))
+    assert "live_mask" not in weights  # the Rust loader refuses extra tensors
+    assert torch.all(weights["out_net.2.weight"][dims] == 0)
+    assert torch.all(weights["out_net.2.bias"][dims] == 0)
+    live = [d for d in range(36) if d not in dims]
+    assert torch.all(weights["out_net.2.bias"][live] != 0)
+    golden = load_file(str(out / "m.golden.safetensors"))
+    assert torch.all(golden["output"][..., dims] == 0)
+    assert golden["output"][..., live].abs().min() > 0
+    exported, manifest = load_exported(out / "m.json")
+    mean = np.asarray(manifest["motion"]["mean"], dtype=np.float32)
+    std = np.asarray(manifest["motion"]["std"], dtype=np.float32)
+    audio = [np.random.default_rng(0).normal(size=(200, 3)).astype(np.float32)]
+    motion = synthesize(exported, audio, torch.Generator().manual_seed(0))[0] * std + mean
+    assert np.array_equal(motion[:, dims], np.broadcast_to(mean[dims], (200, len(dims))))
+    assert motion[:, live].std(axis=0).min() > 0
+    # The Rust generators (fast CPU and reference) on a WAV of the corpus.
+    from gesticulate_trainer.features import FeatureExtractionError, find_gesticulate_binary
+
+    try:
+        binary = find_gesticulate_binary()
+    except FeatureExtractionError as error:
+        pytest.skip(f"Rust part: {error}")
+    import subprocess
+
+    wav = sorted((dataset.parent / "corpus").glob("audio*.wav"))[0]
+    for flag in ("--cpu", "--reference"):
+        csv = tmp_path / f"rust{flag}.csv"
+        subprocess.run(
+            [str(binary), "synth", str(wav), "--model", str(out / "m.json"), flag]
+            + ["--cutoff-hz", "0", "--seed", "3", "--out", str(csv)],
+            check=True,
+            capture_output=True,
+        )
+        rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+        rot = rows[:, -36:]
+        assert len(rot) > 20
+        assert np.all(rot[:, dims] == rot[0, dims]), flag  # exactly constant over time
+        np.testing.assert_allclose(rot[0, dims], mean[dims], atol=1e-12)
+        assert rot[:, live].std(axis=0).min() > 0, flag
+
+
+def _modes_during_step(trainer):
+    seen = []
+    handle = trainer.generator.register_forward_pre_hook(lambda m, _: seen.append(m.training))
+    trainer.train_step()
+    handle.remove()
+    return seen
+
+
+def test_fakes_come_from_the_generator_in_the_configured_mode(dataset, tmp_path):
+    """train.fake_mode: "eval" (default) makes every fake, critic's and generator step's, with
+    dropout off, as the exported model runs; "train" with dropout on; the baseline trains in
+    train mode. model.dropout is the rate the generator's train mode uses."""
+    for mode, objective, expected in (
+        ("eval", "wgan", False),
+        ("train", "wgan", True),
+        ("eval", "l1", True),
+    ):
+        config = tiny_config(
+            dataset,
+            f"train.fake_mode={mode}",
+            f"train.objective={objective}",
+            "model.dropout=0.35",
+        )
+        trainer = Trainer(config, tmp_path / f"{mode}-{objective}", progress=False)
+        assert trainer.generator.dropout.p == 0.35
+        seen = _modes_during_step(trainer)
+        assert seen == [expected] * (config.train.n_critic + 1 if objective == "wgan" else 1)
+
+
+def test_critic_warmup_runs_extra_critic_updates_before_the_first_generator_step(dataset, tmp_path):
+    trainer = Trainer(tiny_config(dataset, "train.critic_warmup=3"), tmp_path, progress=False)
+    n = trainer.config.train.n_critic
+
+    def critic_updates():
+        return int(next(iter(trainer.opt_c.state.values()))["step"])
+
+    trainer.train_step()
+    assert critic_updates() == n + 3
+    trainer.train_step()
+    assert critic_updates() == 2 * n + 3

@@ -14,8 +14,9 @@ from gesticulate_trainer.checkpoint import (
     norm_stats,
 )
 from gesticulate_trainer.config import ConfigError, load_config
-from gesticulate_trainer.dataset import DatasetError, load_split
+from gesticulate_trainer.dataset import DatasetError, load_split, load_stats
 from gesticulate_trainer.evaluate import Model, evaluate_models, write_report
+from gesticulate_trainer.export import NormStats, load_exported
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,7 +29,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "baseline after it to see them side by side."
         ),
     )
-    parser.add_argument("checkpoints", type=Path, nargs="+", help="checkpoint files (.pt)")
+    parser.add_argument(
+        "checkpoints",
+        type=Path,
+        nargs="+",
+        help="checkpoint files (.pt) or exports (NAME.json, e.g. the bundled model)",
+    )
     parser.add_argument("--dataset", type=Path, help="dataset (default: the first checkpoint's)")
     parser.add_argument("--split", default="test", choices=("train", "dev", "test"))
     parser.add_argument("--out", type=Path, help="report folder (default: RUN/eval-SPLIT)")
@@ -56,12 +62,31 @@ def run(args: argparse.Namespace) -> int:
         return code
 
     labels = args.labels.split(",") if args.labels else None
+    if args.checkpoints[0].suffix == ".json" and args.out is None:
+        return fail("give --out when the first model is an export", 2)
     if labels is not None and len(labels) != len(args.checkpoints):
         return fail(f"{len(labels)} labels for {len(args.checkpoints)} checkpoints", 2)
     try:
         models = []
         config = None
         for i, path in enumerate(args.checkpoints):
+            if path.suffix == ".json":
+                generator, manifest = load_exported(path)
+                kind = manifest["provenance"]["kind"]
+                models.append(
+                    Model(
+                        labels[i] if labels else f"export: {path.name}",
+                        generator,
+                        NormStats(
+                            manifest["audio"]["mean"],
+                            manifest["audio"]["std"],
+                            manifest["motion"]["mean"],
+                            manifest["motion"]["std"],
+                        ),
+                        deterministic=kind == "trained-baseline",
+                    )
+                )
+                continue
             state = load_checkpoint(path)
             cfg = checkpoint_config(state, path)
             if config is None:
@@ -75,7 +100,10 @@ def run(args: argparse.Namespace) -> int:
                     deterministic=cfg.train.objective != "wgan",
                 )
             )
-        assert config is not None
+        if config is None:  # exports only: the defaults, and --dataset is needed
+            config = load_config(None, args.overrides)
+            if args.dataset is None:
+                return fail("give --dataset when evaluating exports only", 2)
         dataset = args.dataset or Path(config.data.dataset)
         split = load_split(dataset, args.split)
         if not split.file_ids:
@@ -85,9 +113,15 @@ def run(args: argparse.Namespace) -> int:
         )
         reference = load_split(dataset, "train") if args.split != "train" else None
         results = evaluate_models(
-            models, split, config, device=args.device, progress=True, train_split=reference
+            models,
+            split,
+            config,
+            device=args.device,
+            progress=True,
+            train_split=reference,
+            constant=load_stats(dataset).motion_constant,
         )
-    except (CheckpointError, ConfigError, DatasetError) as error:
+    except (CheckpointError, ConfigError, DatasetError, OSError, KeyError) as error:
         return fail(str(error))
     out = args.out or args.checkpoints[0].parent / f"eval-{args.split}"
     report = write_report(results, out, "Gesticulate evaluation", args.split)
