@@ -2,7 +2,8 @@
 # Builds the browser app into web/dist/, a static site any web server can host:
 #   pkg/      the wasm app (cargo --target wasm32-unknown-unknown with the size-optimised `web`
 #             profile, wasm-bindgen --target web, then wasm-opt -Oz)
-#   js/       the thin JS glue (boot + automation API, the microphone's AudioWorklet)
+#   js/       the thin JS glue (boot + automation API, the generation worker that instantiates the
+#             same wasm module, the microphone's AudioWorklet)
 #   model/    the bundled gesture model (manifest + safetensors)
 #   avatar/   the default mannequin
 # The wasm module, the weights and the mannequin are stored gzip-compressed (NAME.gz).

@@ -1,5 +1,7 @@
 // Boots the wasm app and exposes its automation API as window.gesticulate. Thin glue only:
-// every call goes straight to the Rust side, which holds all the state.
+// every call goes straight to the Rust side, which holds all the state. The module is compiled
+// once and shared with the generation worker (js/gen-worker.js), which analyses the audio and
+// runs the generator off this thread; the model's weights go to it through the Rust side.
 import init, * as wasm from '../pkg/gesticulate.js';
 
 const boot = document.getElementById('boot');
@@ -27,11 +29,14 @@ async function inflatedUrl(url) {
 }
 
 async function main() {
-  const [module, weightsUrl, avatarUrl] = await Promise.all([
+  const [wasmBytes, weights, avatarUrl] = await Promise.all([
     fetchInflated('pkg/gesticulate_bg.wasm'),
-    inflatedUrl('model/default.safetensors'),
+    fetchInflated('model/default.safetensors'),
     inflatedUrl('avatar/mannequin.glb'),
   ]);
+  const module = await WebAssembly.compile(wasmBytes);
+  const worker = new Worker(new URL('./gen-worker.js', import.meta.url), { type: 'module' });
+  worker.postMessage({ type: 'module', module });
   await init({ module_or_path: module });
   const canvas = document.getElementById('gesticulate-canvas');
   // wgpu does not see the WebGPU adapter's description; the page shows it and uses it to spot
@@ -44,8 +49,7 @@ async function main() {
   } catch (e) {
     adapterInfo = '';
   }
-  await wasm.start(canvas, 'model/default.json', weightsUrl, avatarUrl, adapterInfo);
-  URL.revokeObjectURL(weightsUrl);
+  await wasm.start(canvas, 'model/default.json', weights, avatarUrl, adapterInfo, worker);
   URL.revokeObjectURL(avatarUrl);
   boot.remove();
   // Every function returns a promise that rejects with a readable Error on failure.

@@ -43,6 +43,58 @@ async function dropFile(page, name, bytes, type) {
   );
 }
 
+/// Page init script: records every long task (>= 50 ms on the main thread) in
+/// `window.__longTasks`, including those from before the observer was registered.
+function observeLongTasks() {
+  window.__longTasks = [];
+  new PerformanceObserver((list) => {
+    for (const e of list.getEntries()) window.__longTasks.push({ start: e.startTime, duration: e.duration });
+  }).observe({ type: 'longtask', buffered: true });
+}
+
+/// Plays a file take and compares the main thread's long tasks while it is analysed and
+/// generated with those of the same page idle for 3 s just before, and checks the page's own
+/// measure of its longest handler of generation work during the take. Both are wall-clock
+/// times, which a busy 2-core machine stretches whenever it parks the page's thread, so the
+/// take is played up to three times and the quietest one counts (a cost the page's code
+/// really has shows in every take; on the main thread, a chunk of the CPU generator alone
+/// takes 30 ms or more here). Prints every take.
+async function checkMainThreadDuringTake(page, url) {
+  const idle = await page.evaluate(async () => {
+    const t0 = performance.now();
+    await new Promise((r) => setTimeout(r, 3000));
+    return [t0, performance.now()];
+  });
+  const longTasks = async ([a, b]) =>
+    (await page.evaluate(() => window.__longTasks)).filter((t) => t.start < b && t.start + t.duration > a);
+  const fmt = (list) => list.map((t) => t.duration.toFixed(0)).join(', ') || 'none';
+  const longest = (list) => Math.max(0, ...list.map((t) => t.duration));
+  const idleTasks = await longTasks(idle);
+  console.log(`# main thread, idle ${(idle[1] - idle[0]).toFixed(0)} ms: long tasks [${fmt(idleTasks)}] ms`);
+  // Drawing on a software renderer may itself make long tasks; what the take adds on top
+  // must not show.
+  const allowed = Math.max(longest(idleTasks) * 1.5, 60);
+  const takes = [];
+  for (let i = 0; i < 3; i += 1) {
+    const window_ = await page.evaluate(async (u) => {
+      const t0 = performance.now();
+      await window.gesticulate.loadAudio(u);
+      return [t0, performance.now()];
+    }, url);
+    const st = await status(page);
+    assert.equal(st.generator, 'cpu');
+    const tasks = await longTasks(window_);
+    const take = { handlerMs: st.main_thread_gen_max_ms, tasks };
+    takes.push(take);
+    console.log(`# main thread, file take ${i + 1} on the ${st.generator} generator (${(window_[1] - window_[0]).toFixed(0)} ms, ${st.take.frames} frames): long tasks [${fmt(tasks)}] ms; longest generation handler ${st.main_thread_gen_max_ms?.toFixed(1)} ms (${st.main_thread_gen_max_what})`);
+    if (take.handlerMs <= 5 && longest(tasks) <= allowed) break;
+  }
+  const handlerMs = Math.min(...takes.map((t) => t.handlerMs ?? Infinity));
+  assert.ok(handlerMs <= 5, `the main thread spends at most 5 ms at a time on generation (quietest take: ${handlerMs} ms)`);
+  const taskMs = Math.min(...takes.map((t) => longest(t.tasks)));
+  assert.ok(taskMs <= allowed, `no long task during a take beyond what drawing makes (quietest take: ${taskMs.toFixed(0)} ms, idle: ${longest(idleTasks).toFixed(0)} ms)`);
+}
+
 async function posesAt(page, times) {
   return page.evaluate(async (ts) => Promise.all(ts.map((t) => window.gesticulate.poseAt(t))), times);
 }
@@ -126,13 +178,22 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
 
     // The same take with the generator forced onto the GPU (WGSL kernels through gesture-gpu)
     // and forced onto the CPU: the same motion, frame for frame.
+    // The CPU page also checks that generation stays off the page's main thread: long tasks
+    // (>= 50 ms, PerformanceObserver) during the take against those of the idle page just
+    // before it (software rendering may make drawing itself a long task), and the page's own
+    // measure of its longest handler of generation work (status().main_thread_gen_max_ms).
     const byBackend = {};
     for (const generator of ['gpu', 'cpu']) {
       const other = await browser.context.newPage();
+      if (generator === 'cpu') await other.addInitScript(observeLongTasks);
       await other.goto(`${server.url}?seed=5&generator=${generator}`);
       await other.waitForFunction(() => window.gesticulate && window.gesticulate.status, null, { timeout: 60_000 });
       const st = await waitForStatus(other, (x) => x.gpu_check_max_diff !== null || x.notice, 60_000, 'generator check');
-      await other.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+      if (generator === 'cpu') {
+        await checkMainThreadDuringTake(other, `__data/${SPEECH}`);
+      } else {
+        await other.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+      }
       byBackend[generator] = { poses: await posesAt(other, TIMES_S), used: (await status(other)).generator, st };
       await other.close();
     }

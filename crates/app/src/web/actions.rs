@@ -1,18 +1,23 @@
 //! What a user (through the panel) or a script (through `window.gesticulate`) can ask for.
 //! Each returns a readable error instead of panicking; the caller shows it in the page.
+//! Analysis and generation are requests to the generation worker ([`super::gen_client`]):
+//! these only post them and wait, without blocking, for the replies to land in the state.
 
 use gesture_model::bvh::write_motion;
 use gesture_model::synth::Pose;
 use gesture_model::MOTION_FPS;
-use prosody::ProsodyConfig;
 use wasm_bindgen::JsCast;
 
 use super::audio::{self, js_message, Player};
+use super::clock::sleep_ms;
+use super::protocol::ToWorker;
 use super::state::{MicState, Shared, Take};
-use super::worker::sleep_ms;
 
 /// Largest audio file analysed (decoded length), to keep memory bounded.
 const MAX_AUDIO_S: f64 = 15.0 * 60.0;
+/// Samples the page copies into one message for the worker's analysis (1 MiB, a fraction of
+/// a millisecond to copy), yielding between pieces.
+const ANALYSIS_PIECE: usize = 1 << 18;
 
 /// The page's audio context, created on first use.
 pub fn audio_context(shared: &Shared) -> Result<web_sys::AudioContext, String> {
@@ -41,6 +46,9 @@ pub async fn load_audio_bytes(shared: &Shared, bytes: Vec<u8>, name: &str) -> Re
 }
 
 async fn load_audio_inner(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result<(), String> {
+    if let Some(worker) = shared.borrow().worker.as_ref() {
+        worker.reset_busiest();
+    }
     let ctx = audio_context(shared)?;
     shared.borrow_mut().progress = Some(format!("decoding {name}"));
     let decoded = audio::decode(&ctx, &bytes, name).await?;
@@ -51,14 +59,9 @@ async fn load_audio_inner(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result
         ));
     }
     shared.borrow_mut().progress = Some(format!("analysing {name} ({duration_s:.1} s)"));
-    sleep_ms(0).await; // show the progress text before the analysis runs
-    let frames = prosody::extract_model_frames(
-        &decoded.mono,
-        decoded.sample_rate_hz,
-        &ProsodyConfig::default(),
-    )
-    .map_err(|e| format!("{name}: {e}"))?;
-    let features: Vec<[f32; 3]> = frames.iter().map(|f| f.to_array()).collect();
+    let features = analyse(shared, &decoded.mono, decoded.sample_rate_hz)
+        .await
+        .map_err(|e| format!("{name}: {e}"))?;
     // Generate the whole take first, then play audio and motion together from the start.
     let player = Player::new(ctx, decoded.buffer);
     let generation = {
@@ -84,6 +87,53 @@ async fn load_audio_inner(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result
         }
     }
     Ok(())
+}
+
+/// The worker's prosody analysis of `samples` (mono at `sample_rate_hz`): 20 fps model
+/// features.
+async fn analyse(
+    shared: &Shared,
+    samples: &[f32],
+    sample_rate_hz: u32,
+) -> Result<Vec<[f32; 3]>, String> {
+    let id = {
+        let mut s = shared.borrow_mut();
+        s.analysis_id += 1;
+        s.analysis_id
+    };
+    for (k, piece) in samples.chunks(ANALYSIS_PIECE).enumerate() {
+        if k > 0 {
+            sleep_ms(0).await;
+        }
+        let s = shared.borrow();
+        let worker = s
+            .worker
+            .as_ref()
+            .ok_or("the generation worker has not started")?;
+        worker.timed("analyse_piece", || {
+            worker.post(ToWorker::AnalysePiece {
+                id,
+                samples: js_sys::Float32Array::from(piece),
+            })
+        })?;
+    }
+    {
+        let s = shared.borrow();
+        let worker = s
+            .worker
+            .as_ref()
+            .ok_or("the generation worker has not started")?;
+        worker.post(ToWorker::Analyse { id, sample_rate_hz })?;
+    }
+    loop {
+        {
+            let mut s = shared.borrow_mut();
+            if let Some(i) = s.analyses.iter().position(|(got, _)| *got == id) {
+                return s.analyses.swap_remove(i).1;
+            }
+        }
+        sleep_ms(20).await;
+    }
 }
 
 /// Waits until the file take's motion for `generation` is complete (or superseded).
@@ -127,6 +177,7 @@ pub async fn set_seed(shared: &Shared, seed: u64) -> Result<(), String> {
     let generation = {
         let mut s = shared.borrow_mut();
         s.seed = seed;
+        s.post(ToWorker::Seed { seed });
         s.request_file_motion();
         s.file_generation
     };
@@ -194,6 +245,9 @@ pub async fn start_mic(shared: &Shared) -> Result<(), String> {
 /// Stops the microphone.
 pub fn stop_mic(shared: &Shared) {
     let mut s = shared.borrow_mut();
+    if s.mic_handle.is_some() || s.live.is_some() {
+        s.post(ToWorker::LiveStop);
+    }
     s.mic_handle = None;
     s.live = None;
     s.mic = MicState::Off;

@@ -1,8 +1,9 @@
 //! The egui app: a control panel on the right, the avatar in the rest of the canvas.
 //!
 //! Each frame picks the pose (file take at the audio clock, the live motion queue, or idle
-//! motion), draws the avatar into its texture and lays out the panel. Long work (decoding,
-//! generation) runs in spawned tasks and the worker; a frame never waits for it.
+//! motion), draws the avatar into its texture and lays out the panel. Long work runs
+//! elsewhere: decoding in the browser's decoder, analysis and generation in the generation
+//! worker (which this starts once the adapter is known); a frame never waits for it.
 
 use std::f32::consts::TAU;
 
@@ -12,17 +13,14 @@ use gesture_model::rest_pose::rest_rotations;
 use gesture_model::rotation::quat_to_rotvec;
 use gesture_model::skeleton::POSE_DIM;
 use gesture_model::synth::Pose;
-use gesture_model::{CpuGenerator, MOTION_FPS};
+use gesture_model::MOTION_FPS;
 use wasm_bindgen_futures::spawn_local;
 
 use super::actions;
-use super::gpu_generator::WebGpuGenerator;
+use super::clock::now_ms;
+use super::protocol::ToWorker;
 use super::scene::Scene;
-use super::state::{GeneratorKind, Shared};
-use super::worker::{self, now_ms, Generators};
-
-/// Generator batches the GPU buffers are sized for.
-const GPU_MAX_BATCH: usize = 4;
+use super::state::{GeneratorKind, Shared, LIVE_PLOT_FRAMES};
 /// Live motion kept (for display and the BVH export): 60 s.
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
 /// Frames of frame-time history for the fps readout.
@@ -104,24 +102,6 @@ impl App {
         .copied()
         .collect::<Vec<_>>()
         .join(" / ");
-        let weights = shared.borrow().model.weights.clone();
-        let gpu = if webgpu {
-            match WebGpuGenerator::new(&rs.device, &rs.queue, &weights, GPU_MAX_BATCH) {
-                Ok(g) => Some(g),
-                Err(e) => {
-                    shared.borrow_mut().notice = Some(format!(
-                        "GPU generator unavailable ({e}); using the CPU one"
-                    ));
-                    None
-                }
-            }
-        } else {
-            None
-        };
-        let generators = Generators {
-            gpu,
-            cpu: CpuGenerator::new(weights),
-        };
         let mut scene = None;
         {
             let mut s = shared.borrow_mut();
@@ -142,7 +122,6 @@ impl App {
                 .and_then(|v| v.parse::<f32>().ok())
                 .filter(|v| v.is_finite())
                 .map_or(if software { 0.5 } else { 1.0 }, |v| v.clamp(0.25, 2.0));
-            s.generator_kind = generators.kind();
             s.gpu_skinning = webgpu && url_param("skinning").as_deref() != Some("cpu");
             match Scene::load(
                 &rs.device,
@@ -161,12 +140,13 @@ impl App {
                     info.backend
                 ));
             }
+            // The worker probes the WGSL generator (where the page has WebGPU) against the CPU
+            // one, reports which it uses, then serves file takes and live input.
+            s.post(ToWorker::Start {
+                try_gpu: webgpu,
+                forced: url_param("generator"),
+            });
         }
-        let worker_shared = shared.clone();
-        spawn_local(async move {
-            let generators = self_check(&worker_shared, generators).await;
-            worker::run(worker_shared, generators).await;
-        });
         let seed_edit = shared.borrow().seed;
         actions::write_seed_to_url(seed_edit);
         Ok(Self {
@@ -439,8 +419,8 @@ impl App {
     /// F0 (semitones) and power (dB) over the last seconds, chunk boundaries marked.
     fn plot(&self, ui: &mut egui::Ui) {
         let s = self.shared.borrow();
-        let hop = s.model.manifest.chunk.hop_frames;
-        let window = super::worker::LIVE_PLOT_FRAMES;
+        let hop = s.manifest.chunk.hop_frames;
+        let window = LIVE_PLOT_FRAMES;
         let (frames, first, chunks): (Vec<[f32; 3]>, usize, Vec<usize>) =
             if let Some(live) = s.live.as_ref() {
                 (
@@ -538,8 +518,8 @@ impl App {
             row(
                 "generator",
                 match s.generator_kind {
-                    GeneratorKind::Gpu => "WGSL on WebGPU".to_string(),
-                    GeneratorKind::Cpu => "CPU reference (wasm)".to_string(),
+                    GeneratorKind::Gpu => "WGSL on WebGPU (in a worker)".to_string(),
+                    GeneratorKind::Cpu => "CPU, wasm (in a worker)".to_string(),
                 },
             );
             row("fps", format!("{:.0}", s.fps()));
@@ -556,77 +536,6 @@ impl App {
             row("avatar", s.avatar_name.clone());
         });
     }
-}
-
-/// Runs one chunk on the GPU and the CPU and keeps the GPU only if they agree.
-async fn self_check(shared: &Shared, mut generators: Generators) -> Generators {
-    let Some(gpu) = generators.gpu.as_mut() else {
-        return generators;
-    };
-    let manifest = shared.borrow().model.manifest.clone();
-    let features: Vec<[f32; 3]> = (0..manifest.architecture.chunk_frames)
-        .map(|i| [-25.0 + (i as f32 * 0.7).sin() * 8.0, 55.0, 0.6])
-        .collect();
-    let Ok(synthesis) = crate::synthesis::ChunkedSynthesis::for_file(&manifest, &features, &[3])
-    else {
-        return generators;
-    };
-    let Some(inputs) = synthesis.next_inputs() else {
-        return generators;
-    };
-    // The first GPU run includes pipeline compilation; the second one is timed.
-    let _ = gpu.run(&inputs).await;
-    let t0 = now_ms();
-    let gpu_out = gpu.run(&inputs).await;
-    let gpu_ms = now_ms() - t0;
-    let t0 = now_ms();
-    let cpu_out = gesture_model::ChunkGenerator::generate(&mut generators.cpu, &inputs);
-    let cpu_ms = now_ms() - t0;
-    let verdict = match (gpu_out, cpu_out) {
-        (Ok(g), Ok(c)) => {
-            let diff = g
-                .iter()
-                .flatten()
-                .zip(c.iter().flatten())
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f32, f32::max);
-            Ok(diff)
-        }
-        (Err(e), _) => Err(e),
-        (_, Err(e)) => Err(e.to_string()),
-    };
-    let mut s = shared.borrow_mut();
-    s.check_ms = Some((gpu_ms, cpu_ms));
-    let forced = url_param("generator");
-    match verdict {
-        Ok(diff) if diff < 1e-3 => {
-            s.gpu_check_max_diff = Some(diff);
-            // On software adapters (SwiftShader) the CPU reference in wasm can be many times
-            // faster than the kernels; live latency matters more than where the maths runs.
-            // `?generator=gpu` / `?generator=cpu` overrides the choice.
-            let slower = gpu_ms > 1.5 * cpu_ms;
-            if forced.as_deref() == Some("cpu") || (slower && forced.as_deref() != Some("gpu")) {
-                s.notice = Some(format!(
-                    "The GPU generator is correct but slower here ({gpu_ms:.0} ms vs \
-                     {cpu_ms:.0} ms a chunk on the CPU): using the CPU generator."
-                ));
-                generators.gpu = None;
-            }
-        }
-        Ok(diff) => {
-            s.gpu_check_max_diff = Some(diff);
-            s.notice = Some(format!(
-                "the GPU generator disagrees with the CPU reference (max diff {diff:.2e}); using the CPU"
-            ));
-            generators.gpu = None;
-        }
-        Err(e) => {
-            s.notice = Some(format!("the GPU generator failed ({e}); using the CPU"));
-            generators.gpu = None;
-        }
-    }
-    s.generator_kind = generators.kind();
-    generators
 }
 
 impl eframe::App for App {

@@ -1,11 +1,13 @@
-//! The generator's WGSL dispatches on the page's WebGPU device, awaited without blocking.
+//! The generator's WGSL dispatches on the generation worker's WebGPU device, awaited without
+//! blocking.
 //!
 //! `gesture_gpu::GpuGenerator::run` waits for its read-back with `device.poll` and a blocking
 //! channel, which cannot work on the web (WebGPU resolves a buffer mapping only after control
-//! returns to the event loop, and the page's thread must never block). So this wraps the same
-//! generator and uses its split API: `submit` records and submits the dispatches, the mapping
-//! of `readback_buffer` is awaited as a promise here, and `decode` turns the bytes into poses.
-//! The page also checks it against the CPU reference at start (see `app::self_check`).
+//! returns to the event loop, and the worker must keep taking messages meanwhile). So this
+//! wraps the same generator and uses its split API: `submit` records and submits the
+//! dispatches, the mapping of `readback_buffer` is awaited as a promise here, and `decode`
+//! turns the bytes into poses. The worker checks it against the CPU generator at start (see
+//! `gen_worker::self_check`).
 
 use std::cell::RefCell;
 use std::sync::{Arc, Mutex};
@@ -54,8 +56,8 @@ impl WebGpuGenerator {
 
 thread_local! {
     /// The pending read-back's promise resolver. The mapping callback must be `Send` (wgpu's
-    /// bound), which a JS function is not, so it is parked here; the worker maps one buffer at
-    /// a time.
+    /// bound), which a JS function is not, so it is parked here; the generation loop maps one
+    /// buffer at a time.
     static RESOLVE: RefCell<Option<js_sys::Function>> = const { RefCell::new(None) };
 }
 

@@ -1,5 +1,6 @@
-//! The microphone: getUserMedia into an AudioWorklet that only forwards samples; the samples
-//! land in `State::live.pending` for the worker's streaming prosody extractor.
+//! The microphone: getUserMedia into an AudioWorklet that only forwards samples. The page
+//! reads each block's level for the meter and passes the block on, transferred, to the
+//! generation worker's streaming prosody extractor.
 
 use std::collections::VecDeque;
 
@@ -10,6 +11,7 @@ use wasm_bindgen_futures::JsFuture;
 use web_sys::{AudioContext, AudioWorkletNode, MediaStream, MediaStreamAudioSourceNode};
 
 use super::audio::js_message;
+use super::protocol::ToWorker;
 use super::state::{Live, MicState, Shared};
 
 /// URL of the worklet module, relative to the page.
@@ -81,8 +83,6 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
         let mut s = shared.borrow_mut();
         s.live = Some(Live {
             session,
-            sample_rate_hz: rate,
-            pending: Vec::new(),
             features: VecDeque::new(),
             features_start: 0,
             motion: VecDeque::new(),
@@ -95,6 +95,12 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
             play_frame: 0.0,
         });
         s.mic = MicState::On;
+        let seed = s.seed;
+        s.post(ToWorker::LiveStart {
+            session,
+            sample_rate_hz: rate,
+            seed,
+        });
     }
     let target = shared.clone();
     let on_message =
@@ -102,13 +108,26 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
             let Ok(block) = event.data().dyn_into::<Float32Array>() else {
                 return;
             };
-            let samples = block.to_vec();
             let mut s = target.borrow_mut();
-            if let Some(live) = s.live.as_mut().filter(|l| l.session == session) {
+            let s = &mut *s;
+            let (Some(live), Some(worker)) = (
+                s.live.as_mut().filter(|l| l.session == session),
+                s.worker.as_ref(),
+            ) else {
+                return;
+            };
+            let posted = worker.timed("live_audio", || {
+                let samples = block.to_vec();
                 let energy: f32 = samples.iter().map(|v| v * v).sum();
                 live.level = (energy / samples.len().max(1) as f32).sqrt();
                 live.samples_received += samples.len() as u64;
-                live.pending.extend_from_slice(&samples);
+                worker.post(ToWorker::LiveAudio {
+                    session,
+                    samples: block,
+                })
+            });
+            if let Err(e) = posted {
+                s.error = Some(e);
             }
         });
     let port = node.port().map_err(|e| js_message(&e))?;

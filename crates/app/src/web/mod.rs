@@ -1,30 +1,40 @@
 //! The browser app: eframe (egui on wgpu) in one canvas, the avatar crate's renderer, the
-//! prosody extractor and the generator, all in wasm.
+//! prosody extractor and the generator, all in wasm. The same module runs twice: on the
+//! page's main thread (drawing and the UI, from [`start`]) and in a dedicated Web Worker
+//! (analysis and generation, from [`gen_worker::gen_worker_message`]).
 //!
 //! - [`app`]: the egui panel and the avatar view, one frame at a time;
 //! - [`scene`]: the avatar drawn into a texture egui shows;
-//! - [`worker`]: the generation loop (file takes, live chunks) that owns the generators;
+//! - [`gen_worker`]: the worker's side: the generators, file takes and live chunks;
+//! - [`gen_client`]: the page's side: posts audio and requests, applies the replies;
+//! - [`protocol`]: the messages between the two;
 //! - [`gpu_generator`]: the WGSL generator with an awaitable read-back (see its docs);
 //! - [`audio`], [`mic`]: Web Audio decoding, playback, the microphone's AudioWorklet;
 //! - [`actions`]: what the panel and the automation API can ask for;
+//! - [`clock`]: time and yielding on either thread;
 //! - this file: start-up and the automation API behind `window.gesticulate`.
 
 mod actions;
 mod app;
 mod audio;
+mod clock;
+mod gen_client;
+mod gen_worker;
 mod gpu_generator;
 mod mic;
+mod protocol;
 mod scene;
 mod scene_cpu;
 mod state;
-mod worker;
 
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use gesture_model::Model;
+use gesture_model::manifest::Manifest;
 use wasm_bindgen::prelude::*;
 
+use gen_client::GenWorker;
+use protocol::ToWorker;
 use state::{Shared, State};
 
 thread_local! {
@@ -44,26 +54,44 @@ fn js_err(message: String) -> JsValue {
     js_sys::Error::new(&message).into()
 }
 
-/// Starts the app in `canvas`, with the model and avatar at the given URLs (relative to the
-/// page); `adapter_info` is the WebGPU adapter's description as JS sees it (may be empty).
-/// Rejects with a readable message when something essential is missing.
+/// Starts the app in `canvas`, with the model manifest and avatar at the given URLs (relative
+/// to the page) and the model's weights as bytes; `adapter_info` is the WebGPU adapter's
+/// description as JS sees it (may be empty). `worker` is the generation worker
+/// (`js/gen-worker.js`), already handed the wasm module: the weights go to it, transferred,
+/// and start waits until it has loaded the model. Rejects with a readable message when
+/// something essential is missing.
 #[wasm_bindgen]
 pub async fn start(
     canvas: web_sys::HtmlCanvasElement,
     manifest_url: String,
-    weights_url: String,
+    weights: js_sys::Uint8Array,
     avatar_url: String,
     adapter_info: String,
+    worker: web_sys::Worker,
 ) -> Result<(), JsValue> {
-    let manifest = audio::fetch_bytes(&manifest_url).await.map_err(js_err)?;
-    let weights = audio::fetch_bytes(&weights_url).await.map_err(js_err)?;
-    let model = Model::from_bytes(&manifest, &weights)
+    let manifest_json = audio::fetch_bytes(&manifest_url).await.map_err(js_err)?;
+    let manifest = Manifest::from_json(&manifest_json)
         .map_err(|e| js_err(format!("the gesture model does not load: {e}")))?;
     let avatar = audio::fetch_bytes(&avatar_url).await.map_err(js_err)?;
     let seed = actions::seed_from_url().unwrap_or(1);
-    let mut state = State::new(model, avatar, seed);
+    let mut state = State::new(manifest, avatar, seed);
     state.adapter = adapter_info;
     let shared: Shared = Rc::new(RefCell::new(state));
+    let link = GenWorker::connect(worker, &shared);
+    link.post(ToWorker::Init {
+        manifest: manifest_json,
+        weights,
+    })
+    .map_err(js_err)?;
+    shared.borrow_mut().worker = Some(link);
+    loop {
+        let loaded = shared.borrow().model_loaded.clone();
+        match loaded {
+            Some(Ok(())) => break,
+            Some(Err(e)) => return Err(js_err(e)),
+            None => clock::sleep_ms(10).await,
+        }
+    }
     SHARED.with(|s| *s.borrow_mut() = Some(shared.clone()));
 
     let runner = eframe::WebRunner::new();
@@ -116,6 +144,8 @@ pub fn status() -> Result<String, JsValue> {
         "gpu_check_max_diff": s.gpu_check_max_diff,
         "check_gpu_ms": s.check_ms.map(|c| c.0),
         "check_cpu_ms": s.check_ms.map(|c| c.1),
+        "main_thread_gen_max_ms": s.worker.as_ref().map(|w| w.busiest().0),
+        "main_thread_gen_max_what": s.worker.as_ref().map(|w| w.busiest().1),
         "notice": s.notice,
         "error": s.error,
         "mic": s.mic.label(),
@@ -183,7 +213,7 @@ async fn request_avatar(shared: &Shared, bytes: Vec<u8>, name: String) -> Result
         if let Some(outcome) = outcome {
             return outcome.map_err(js_err);
         }
-        worker::sleep_ms(20).await;
+        clock::sleep_ms(20).await;
     }
 }
 

@@ -1,24 +1,35 @@
-//! What the page knows, shared by the egui app, the generation worker and the automation API.
+//! What the page knows, shared by the egui app, the automation API and the handlers of the
+//! generation worker's replies ([`super::gen_client`]).
 //!
-//! One `Rc<RefCell<State>>` (the page is single-threaded); nobody holds a borrow across an
-//! `await`, so the three never collide.
+//! One `Rc<RefCell<State>>` (the page's main thread; generation runs in the worker, which
+//! has state of its own); nobody holds a borrow across an `await`, so they never collide.
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
 
+use gesture_model::manifest::Manifest;
 use gesture_model::rest_pose::REST_POSE;
 use gesture_model::synth::Pose;
-use gesture_model::Model;
 
 use super::audio::Player;
+use super::gen_client::GenWorker;
+use super::protocol::ToWorker;
 
 pub type Shared = Rc<RefCell<State>>;
+
+/// A file's 20 fps model features from the worker's analysis, or why there are none.
+pub type Analysis = Result<Vec<[f32; 3]>, String>;
+
+/// Live frames kept for the plot (8 s at 20 fps).
+pub const LIVE_PLOT_FRAMES: usize = 160;
+/// Live chunk boundaries kept for the plot.
+pub const LIVE_CHUNK_MARKS: usize = 16;
 
 /// Which generator runs the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GeneratorKind {
-    /// The WGSL kernels on the page's WebGPU device.
+    /// The WGSL kernels on WebGPU (the generation worker's device).
     Gpu,
     /// The CPU reference generator in wasm (WebGL2 or no GPU at all).
     Cpu,
@@ -37,7 +48,8 @@ pub struct Take {
     pub motion_seed: Option<u64>,
 }
 
-/// A request for the generation worker to (re)generate the file take's motion.
+/// A request the generation worker is (re)generating the file take's motion for; cleared when
+/// its motion or its failure comes back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FileJob {
     pub generation: u64,
@@ -64,13 +76,11 @@ impl MicState {
     }
 }
 
-/// Live (microphone) input: raw samples waiting for the extractor, and the motion queue.
+/// Live (microphone) input as the page shows it: the features and motion the generation
+/// worker sent back (the samples go straight on to it).
 pub struct Live {
     /// Distinguishes microphone sessions (the worker restarts its analysis on a new one).
     pub session: u64,
-    pub sample_rate_hz: u32,
-    /// Samples from the AudioWorklet not yet analysed.
-    pub pending: Vec<f32>,
     /// 20 fps features so far (for the plot), `[power_db, f0, voiced]`.
     pub features: VecDeque<[f32; 3]>,
     /// Index of the first frame in `features`.
@@ -94,7 +104,15 @@ pub struct Live {
 
 /// Everything the page shows and the API reports.
 pub struct State {
-    pub model: Model,
+    /// The model's manifest (the weights live in the generation worker).
+    pub manifest: Manifest,
+    /// The generation worker (set once at start).
+    pub worker: Option<GenWorker>,
+    /// Whether the worker loaded the model (`None` until it says).
+    pub model_loaded: Option<Result<(), String>>,
+    /// Analysis replies not yet collected: (request id, features or why not).
+    pub analyses: Vec<(u64, Analysis)>,
+    pub analysis_id: u64,
     pub backend: String,
     pub adapter: String,
     /// Avatar texture resolution relative to the view (below 1 on software renderers).
@@ -147,9 +165,13 @@ pub struct State {
 }
 
 impl State {
-    pub fn new(model: Model, default_avatar: Vec<u8>, seed: u64) -> Self {
+    pub fn new(manifest: Manifest, default_avatar: Vec<u8>, seed: u64) -> Self {
         Self {
-            model,
+            manifest,
+            worker: None,
+            model_loaded: None,
+            analyses: Vec::new(),
+            analysis_id: 0,
             backend: "starting".to_string(),
             adapter: String::new(),
             render_scale: 1.0,
@@ -186,14 +208,45 @@ impl State {
         }
     }
 
-    /// Asks the worker for the file take's motion with the current seed (playback goes on).
+    /// Asks the worker for the file take's motion with the current seed (playback goes on);
+    /// supersedes any job still running.
     pub fn request_file_motion(&mut self) {
-        if self.take.is_some() {
-            self.file_generation += 1;
-            self.file_job = Some(FileJob {
-                generation: self.file_generation,
-                seed: self.seed,
-            });
+        let Some(take) = self.take.as_ref() else {
+            return;
+        };
+        self.file_generation += 1;
+        let job = FileJob {
+            generation: self.file_generation,
+            seed: self.seed,
+        };
+        let posted = match self.worker.as_ref() {
+            Some(w) => w.timed("file", || {
+                w.post(ToWorker::File {
+                    generation: job.generation,
+                    seed: job.seed,
+                    features: take.features.clone(),
+                })
+            }),
+            None => Err("the generation worker has not started".to_string()),
+        };
+        match posted {
+            Ok(()) => self.file_job = Some(job),
+            Err(e) => {
+                self.error = Some(e);
+                self.file_job = None;
+                self.progress = None;
+            }
+        }
+    }
+
+    /// Posts `message` to the generation worker; a failure shows in the page.
+    pub fn post(&mut self, message: ToWorker) {
+        let posted = match self.worker.as_ref() {
+            Some(w) => w.post(message),
+            None => Err("the generation worker has not started".to_string()),
+        };
+        if let Err(e) = posted {
+            self.error = Some(e);
         }
     }
 

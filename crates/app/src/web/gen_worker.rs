@@ -1,0 +1,521 @@
+//! The generation worker: the Rust side of `web/js/gen-worker.js`, a dedicated Web Worker that
+//! instantiates the page's own wasm module and does every expensive step of turning audio
+//! into motion, so that the page's main thread only draws and handles the UI.
+//!
+//! It owns the model (sent once at start), the generators (the CPU one from
+//! [`make_cpu_generator`], and the WGSL one on the worker's own WebGPU device where the page
+//! has WebGPU), the file take's prosody analysis and chunked synthesis (with the low-pass), and
+//! the live input's streaming extractor, chunked synthesis and causal smoother. It never
+//! starts eframe or touches the DOM.
+//!
+//! Messages ([`super::protocol`]) come in through [`gen_worker_message`] and land in the
+//! [`Inbox`]; one async loop ([`run`]) takes the file jobs first, then the live input, and
+//! posts the results back. One owner for the generators means no GPU buffer is ever used by
+//! two requests at once. A new file job (new seed or file) supersedes the running one between
+//! chunks, while the page goes on playing the previous motion until the new one arrives. Live
+//! input takes a new seed from its next chunk on.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
+use gesture_model::manifest::Manifest;
+use gesture_model::skeleton::POSE_DIM;
+use gesture_model::weights::GeneratorWeights;
+use gesture_model::{ChunkGenerator, FastGenerator, Model, ModelError, MOTION_FPS};
+use prosody::{ProsodyConfig, StreamingModelExtractor};
+use wasm_bindgen::prelude::*;
+
+use super::clock::{now_ms, sleep_ms};
+use super::gpu_generator::WebGpuGenerator;
+use super::protocol::{FromWorker, ProbeReport, ToWorker};
+use crate::synthesis::ChunkedSynthesis;
+
+/// Generator batches the GPU buffers are sized for.
+const GPU_MAX_BATCH: usize = 4;
+
+/// The CPU generator the worker runs (and checks the WGSL one against): the fast one, with
+/// simd128 kernels (the crate's docs say why the reference stays for tests only).
+pub fn make_cpu_generator(
+    weights: GeneratorWeights,
+) -> Result<Box<dyn ChunkGenerator>, ModelError> {
+    Ok(Box::new(FastGenerator::new(&weights, GPU_MAX_BATCH)?))
+}
+
+/// The model on the GPU when there is one, else on the CPU.
+struct Generators {
+    gpu: Option<WebGpuGenerator>,
+    cpu: Box<dyn ChunkGenerator>,
+}
+
+impl Generators {
+    /// One output per chunk input.
+    async fn run(&mut self, inputs: &[gesture_model::ChunkInput]) -> Result<Vec<Vec<f32>>, String> {
+        match self.gpu.as_mut() {
+            Some(gpu) => gpu.run(inputs).await,
+            None => self.cpu.generate(inputs).map_err(|e| e.to_string()),
+        }
+    }
+}
+
+/// A request to (re)generate the file take's motion.
+struct FileJob {
+    generation: u64,
+    seed: u64,
+    features: Vec<[f32; 3]>,
+}
+
+/// The microphone session's samples not yet analysed.
+struct LiveInput {
+    session: u64,
+    sample_rate_hz: u32,
+    pending: Vec<f32>,
+}
+
+/// What the message handler leaves for the generation loop. Nobody holds a borrow across an
+/// `await`, so the two never collide.
+#[derive(Default)]
+struct Inbox {
+    /// The model and the CPU generator between `init` and `start`.
+    loaded: Option<(Model, Box<dyn ChunkGenerator>)>,
+    started: bool,
+    /// The newest file job's generation: a running job with another one stops.
+    file_generation: u64,
+    file_job: Option<FileJob>,
+    /// The page's seed, for live input.
+    seed: u64,
+    /// Samples of the analyses whose pieces are still coming in, by request id.
+    analyses: HashMap<u64, Vec<f32>>,
+    live: Option<LiveInput>,
+}
+
+thread_local! {
+    static INBOX: Rc<RefCell<Inbox>> = Rc::new(RefCell::new(Inbox::default()));
+}
+
+/// Sends a message to the page.
+fn post(message: FromWorker) {
+    let (data, transfer) = message.encode();
+    let scope: web_sys::DedicatedWorkerGlobalScope = js_sys::global().unchecked_into();
+    if let Err(e) = scope.post_message_with_transfer(&data, &transfer) {
+        web_sys::console::error_2(&"gesticulate worker: cannot post a message".into(), &e);
+    }
+}
+
+/// `genWorkerMessage(data)`: called by `gen-worker.js` for every message from the page, once
+/// the module is instantiated. Bad messages are answered with a readable error; the worker
+/// goes on.
+#[wasm_bindgen(js_name = genWorkerMessage)]
+pub fn gen_worker_message(data: JsValue) {
+    let message = match ToWorker::decode(&data) {
+        Ok(m) => m,
+        Err(e) => {
+            post(FromWorker::Error {
+                message: format!("the generation worker got a bad message: {e}"),
+            });
+            return;
+        }
+    };
+    INBOX.with(|inbox| handle(inbox, message));
+}
+
+fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
+    match message {
+        ToWorker::Init { manifest, weights } => {
+            let loaded = Model::from_bytes(&manifest, &weights.to_vec()).and_then(|model| {
+                let cpu = make_cpu_generator(model.weights.clone())?;
+                Ok((model, cpu))
+            });
+            match loaded {
+                Ok(loaded) => {
+                    inbox.borrow_mut().loaded = Some(loaded);
+                    post(FromWorker::Loaded);
+                }
+                Err(e) => post(FromWorker::LoadFailed {
+                    message: format!("the gesture model does not load: {e}"),
+                }),
+            }
+        }
+        ToWorker::Start { try_gpu, forced } => {
+            let mut i = inbox.borrow_mut();
+            if i.started {
+                return;
+            }
+            let Some((model, cpu)) = i.loaded.take() else {
+                drop(i);
+                post(FromWorker::Error {
+                    message: "the generation worker was started without a model".to_string(),
+                });
+                return;
+            };
+            i.started = true;
+            let inbox = inbox.clone();
+            wasm_bindgen_futures::spawn_local(run(inbox, model, cpu, try_gpu, forced));
+        }
+        ToWorker::AnalysePiece { id, samples } => {
+            let mut i = inbox.borrow_mut();
+            let piece = samples.to_vec();
+            i.analyses.entry(id).or_default().extend(piece);
+        }
+        ToWorker::Analyse { id, sample_rate_hz } => {
+            let samples = inbox.borrow_mut().analyses.remove(&id).unwrap_or_default();
+            let result =
+                prosody::extract_model_frames(&samples, sample_rate_hz, &ProsodyConfig::default())
+                    .map(|frames| frames.iter().map(|f| f.to_array()).collect())
+                    .map_err(|e| e.to_string());
+            post(FromWorker::Analysed { id, result });
+        }
+        ToWorker::File {
+            generation,
+            seed,
+            features,
+        } => {
+            let mut i = inbox.borrow_mut();
+            i.file_generation = generation;
+            i.file_job = Some(FileJob {
+                generation,
+                seed,
+                features,
+            });
+        }
+        ToWorker::Seed { seed } => inbox.borrow_mut().seed = seed,
+        ToWorker::LiveStart {
+            session,
+            sample_rate_hz,
+            seed,
+        } => {
+            let mut i = inbox.borrow_mut();
+            i.seed = seed;
+            i.live = Some(LiveInput {
+                session,
+                sample_rate_hz,
+                pending: Vec::new(),
+            });
+        }
+        ToWorker::LiveAudio { session, samples } => {
+            let mut i = inbox.borrow_mut();
+            if let Some(live) = i.live.as_mut().filter(|l| l.session == session) {
+                live.pending.extend(samples.to_vec());
+            }
+        }
+        ToWorker::LiveStop => inbox.borrow_mut().live = None,
+    }
+}
+
+/// The live input's analysis state (one microphone session).
+struct LiveRun {
+    session: u64,
+    extractor: StreamingModelExtractor,
+    synthesis: ChunkedSynthesis,
+    smoother: CausalSmoother<POSE_DIM>,
+    emitted: usize,
+}
+
+/// Probes the generators, reports the outcome, then runs forever: file jobs first, then live
+/// input.
+async fn run(
+    inbox: Rc<RefCell<Inbox>>,
+    model: Model,
+    cpu: Box<dyn ChunkGenerator>,
+    try_gpu: bool,
+    forced: Option<String>,
+) {
+    let Model { manifest, weights } = model;
+    let mut notice = None;
+    let gpu = if try_gpu {
+        match gpu_generator(&weights).await {
+            Ok(g) => Some(g),
+            Err(e) => {
+                notice = Some(format!(
+                    "GPU generator unavailable ({e}); using the CPU one"
+                ));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let mut generators = Generators { gpu, cpu };
+    let mut report = self_check(&manifest, &mut generators, forced.as_deref()).await;
+    report.notice = report.notice.or(notice);
+    post(FromWorker::Probe(report));
+
+    let mut live: Option<LiveRun> = None;
+    loop {
+        let mut busy = file_step(&inbox, &manifest, &mut generators).await;
+        busy |= live_step(&inbox, &manifest, &mut generators, &mut live).await;
+        if !busy {
+            sleep_ms(10).await;
+        }
+    }
+}
+
+/// The WGSL generator on a WebGPU device of the worker's own (WebGPU works in dedicated
+/// workers, and wgpu's browser backend finds `navigator.gpu` there), asked for the same
+/// features and limits as eframe's device in the page, so the same kernels run.
+async fn gpu_generator(weights: &GeneratorWeights) -> Result<WebGpuGenerator, String> {
+    if !wgpu::util::is_browser_webgpu_supported().await {
+        return Err("no WebGPU in the worker".to_string());
+    }
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: wgpu::Backends::BROWSER_WEBGPU,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    });
+    let adapter = instance
+        .request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("no WebGPU adapter in the worker: {e}"))?;
+    let (device, queue) = adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("gesticulate generator"),
+            required_limits: wgpu::Limits {
+                max_texture_dimension_2d: 8192,
+                ..wgpu::Limits::default()
+            },
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("no WebGPU device in the worker: {e}"))?;
+    // A validation error is reported, not a panic that would take the worker down; the check
+    // against the CPU generator then fails and the CPU one takes over.
+    device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
+        web_sys::console::error_1(&format!("gesticulate worker: WebGPU error: {e}").into());
+    }));
+    WebGpuGenerator::new(&device, &queue, weights, GPU_MAX_BATCH)
+}
+
+/// Runs one chunk on the GPU and the CPU, keeps the GPU only if they agree and it is not much
+/// slower (or `forced` says which), and says what it found.
+async fn self_check(
+    manifest: &Manifest,
+    generators: &mut Generators,
+    forced: Option<&str>,
+) -> ProbeReport {
+    let mut report = ProbeReport {
+        gpu: false,
+        check_ms: None,
+        max_diff: None,
+        notice: None,
+    };
+    let Some(gpu) = generators.gpu.as_mut() else {
+        return report;
+    };
+    let features: Vec<[f32; 3]> = (0..manifest.architecture.chunk_frames)
+        .map(|i| [-25.0 + (i as f32 * 0.7).sin() * 8.0, 55.0, 0.6])
+        .collect();
+    let inputs = ChunkedSynthesis::for_file(manifest, &features, &[3])
+        .ok()
+        .and_then(|s| s.next_inputs());
+    let Some(inputs) = inputs else {
+        generators.gpu = None;
+        return report;
+    };
+    // The first GPU run includes pipeline compilation; the second one is timed.
+    let _ = gpu.run(&inputs).await;
+    let t0 = now_ms();
+    let gpu_out = gpu.run(&inputs).await;
+    let gpu_ms = now_ms() - t0;
+    let t0 = now_ms();
+    let cpu_out = generators.cpu.generate(&inputs);
+    let cpu_ms = now_ms() - t0;
+    let verdict = match (gpu_out, cpu_out) {
+        (Ok(g), Ok(c)) => Ok(g
+            .iter()
+            .flatten()
+            .zip(c.iter().flatten())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max)),
+        (Err(e), _) => Err(e),
+        (_, Err(e)) => Err(e.to_string()),
+    };
+    report.check_ms = Some((gpu_ms, cpu_ms));
+    match verdict {
+        Ok(diff) if diff < 1e-3 => {
+            report.max_diff = Some(diff);
+            // On software adapters (SwiftShader) the CPU generator in wasm can be many times
+            // faster than the kernels; live latency matters more than where the maths runs.
+            // `?generator=gpu` / `?generator=cpu` overrides the choice.
+            let slower = gpu_ms > 1.5 * cpu_ms;
+            if forced == Some("cpu") || (slower && forced != Some("gpu")) {
+                report.notice = Some(format!(
+                    "The GPU generator is correct but slower here ({gpu_ms:.0} ms vs \
+                     {cpu_ms:.0} ms a chunk on the CPU): using the CPU generator."
+                ));
+                generators.gpu = None;
+            }
+        }
+        Ok(diff) => {
+            report.max_diff = Some(diff);
+            report.notice = Some(format!(
+                "the GPU generator disagrees with the CPU reference (max diff {diff:.2e}); using the CPU"
+            ));
+            generators.gpu = None;
+        }
+        Err(e) => {
+            report.notice = Some(format!("the GPU generator failed ({e}); using the CPU"));
+            generators.gpu = None;
+        }
+    }
+    report.gpu = generators.gpu.is_some();
+    report
+}
+
+/// Generates the whole file take for the pending job, chunk by chunk. Returns whether it did
+/// anything.
+async fn file_step(
+    inbox: &Rc<RefCell<Inbox>>,
+    manifest: &Manifest,
+    generators: &mut Generators,
+) -> bool {
+    let Some(job) = inbox.borrow_mut().file_job.take() else {
+        return false;
+    };
+    let generation = job.generation;
+    let fail = |message: String| {
+        post(FromWorker::FileFailed {
+            generation,
+            message,
+        })
+    };
+    let mut synthesis = match ChunkedSynthesis::for_file(manifest, &job.features, &[job.seed]) {
+        Ok(s) => s,
+        Err(e) => {
+            fail(format!("cannot generate motion: {e}"));
+            return true;
+        }
+    };
+    let total = synthesis.chunks_needed();
+    while let Some(inputs) = synthesis.next_inputs() {
+        if inbox.borrow().file_generation != generation {
+            return true; // a newer seed or file: start over with that
+        }
+        post(FromWorker::Progress {
+            generation,
+            text: format!(
+                "generating motion: chunk {} of {total}",
+                synthesis.chunks_done() + 1
+            ),
+        });
+        let t0 = now_ms();
+        let outputs = generators.run(&inputs).await;
+        let ms = now_ms() - t0;
+        match outputs.and_then(|o| synthesis.accept(&o).map_err(|e| e.to_string())) {
+            Ok(()) => post(FromWorker::Chunk { ms }),
+            Err(e) => {
+                fail(format!("the generator failed: {e}"));
+                return true;
+            }
+        }
+        // Take in the messages that came meanwhile (a newer job, live samples).
+        sleep_ms(0).await;
+    }
+    let mut motion = synthesis.motion(0, 0, job.features.len());
+    lowpass_frames(&mut motion, DEFAULT_CUTOFF_HZ, MOTION_FPS as f32);
+    if inbox.borrow().file_generation == generation {
+        post(FromWorker::Motion {
+            generation,
+            seed: job.seed,
+            poses: motion,
+        });
+    }
+    true
+}
+
+/// Analyses new microphone samples and generates every chunk they complete.
+async fn live_step(
+    inbox: &Rc<RefCell<Inbox>>,
+    manifest: &Manifest,
+    generators: &mut Generators,
+    run: &mut Option<LiveRun>,
+) -> bool {
+    let (session, rate, pending, seed) = {
+        let mut i = inbox.borrow_mut();
+        let seed = i.seed;
+        let Some(l) = i.live.as_mut() else {
+            *run = None;
+            return false;
+        };
+        (
+            l.session,
+            l.sample_rate_hz,
+            std::mem::take(&mut l.pending),
+            seed,
+        )
+    };
+    let failed = |message: String, stop: bool| {
+        post(FromWorker::LiveFailed {
+            session,
+            message,
+            stop,
+        })
+    };
+    if run.as_ref().is_none_or(|r| r.session != session) {
+        let extractor = match StreamingModelExtractor::new(rate, &ProsodyConfig::default()) {
+            Ok(e) => e,
+            Err(e) => {
+                inbox.borrow_mut().live = None;
+                failed(format!("microphone audio at {rate} Hz: {e}"), true);
+                return false;
+            }
+        };
+        *run = Some(LiveRun {
+            session,
+            extractor,
+            synthesis: ChunkedSynthesis::new(manifest, &[seed]),
+            smoother: CausalSmoother::new(DEFAULT_CUTOFF_HZ, MOTION_FPS as f32),
+            emitted: 0,
+        });
+    }
+    let Some(r) = run.as_mut() else {
+        return false;
+    };
+    let mut frames = Vec::new();
+    if !pending.is_empty() {
+        if let Err(e) = r
+            .extractor
+            .push(&pending, &mut |f| frames.push(f.to_array()))
+        {
+            failed(format!("analysing the microphone: {e}"), false);
+        }
+    }
+    if !frames.is_empty() {
+        if let Err(e) = r.synthesis.push_features(&frames) {
+            failed(format!("microphone features: {e}"), false);
+        }
+        post(FromWorker::LiveFeatures {
+            session,
+            features: frames.clone(),
+        });
+    }
+    // A new seed applies from the next chunk on, without restarting the microphone.
+    if r.synthesis.seeds().first() != Some(&seed) {
+        r.synthesis.reseed(0, seed);
+    }
+    let Some(inputs) = r.synthesis.next_inputs() else {
+        return !frames.is_empty();
+    };
+    let chunk_start = r.synthesis.chunks_done() * manifest.chunk.hop_frames;
+    let t0 = now_ms();
+    let outputs = generators.run(&inputs).await;
+    let ms = now_ms() - t0;
+    if let Err(e) = outputs.and_then(|o| r.synthesis.accept(&o).map_err(|e| e.to_string())) {
+        failed(format!("the generator failed: {e}"), false);
+        return true;
+    }
+    let fresh = r.synthesis.motion(0, r.emitted, r.synthesis.final_frames());
+    r.emitted += fresh.len();
+    let poses = fresh.iter().map(|pose| r.smoother.push(pose)).collect();
+    post(FromWorker::LivePoses {
+        session,
+        chunk_start,
+        seed,
+        poses,
+        ms,
+    });
+    true
+}

@@ -1,0 +1,502 @@
+//! The messages between the page ([`super::gen_client`]) and the generation worker
+//! ([`super::gen_worker`]): plain JS objects `{ type, ... }` sent with `postMessage`, audio in
+//! and poses out as `Float32Array`s whose buffers are transferred, never copied by the
+//! browser. Both ends are this crate, so one module encodes and decodes both directions.
+//!
+//! Seeds and counters travel as decimal strings: a seed is any `u64` (`?seed=`), which a JS
+//! number would round above 2^53.
+
+use gesture_model::skeleton::POSE_DIM;
+use gesture_model::synth::Pose;
+use js_sys::{Array, Float32Array, Object, Reflect, Uint8Array};
+use wasm_bindgen::{JsCast, JsValue};
+
+/// The page to the worker.
+pub enum ToWorker {
+    /// The model, once at start: the manifest's JSON and the safetensors bytes (transferred).
+    Init {
+        manifest: Vec<u8>,
+        weights: Uint8Array,
+    },
+    /// The page knows its adapter: probe the generators (the WGSL one only where `try_gpu`)
+    /// and start serving jobs. `forced` is `?generator=gpu|cpu`.
+    Start {
+        try_gpu: bool,
+        forced: Option<String>,
+    },
+    /// The next piece of a decoded file's mono samples (transferred) for analysis `id`; the
+    /// page sends a long file in pieces so that no single copy holds up its main thread.
+    AnalysePiece { id: u64, samples: Float32Array },
+    /// All of analysis `id`'s samples are there: analyse them into 20 fps model features.
+    Analyse { id: u64, sample_rate_hz: u32 },
+    /// (Re)generate a file take's motion; supersedes every earlier file job.
+    File {
+        generation: u64,
+        seed: u64,
+        features: Vec<[f32; 3]>,
+    },
+    /// The page's seed changed: live input uses it from its next chunk.
+    Seed { seed: u64 },
+    /// A microphone session starts (a new one restarts the live analysis).
+    LiveStart {
+        session: u64,
+        sample_rate_hz: u32,
+        seed: u64,
+    },
+    /// Microphone samples of `session` (transferred).
+    LiveAudio { session: u64, samples: Float32Array },
+    /// The microphone stopped.
+    LiveStop,
+}
+
+/// What the worker found when it probed the generators at start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeReport {
+    /// Whether the WGSL generator runs the jobs (else the CPU one).
+    pub gpu: bool,
+    /// Milliseconds for one chunk at the check: (GPU, CPU); `None` without a GPU generator.
+    pub check_ms: Option<(f64, f64)>,
+    /// Largest |GPU - CPU| difference of the check.
+    pub max_diff: Option<f32>,
+    /// What the page should tell the user about the choice, if anything.
+    pub notice: Option<String>,
+}
+
+/// The worker to the page.
+pub enum FromWorker {
+    /// The model loaded; the worker takes analysis requests (and jobs after `Start`).
+    Loaded,
+    LoadFailed {
+        message: String,
+    },
+    Probe(ProbeReport),
+    /// The features of `Analyse { id }`, or why there are none.
+    Analysed {
+        id: u64,
+        result: Result<Vec<[f32; 3]>, String>,
+    },
+    /// Busy text for the file job `generation`.
+    Progress {
+        generation: u64,
+        text: String,
+    },
+    /// A file chunk was generated in `ms`.
+    Chunk {
+        ms: f64,
+    },
+    /// The file take's whole motion for `generation` (low-passed).
+    Motion {
+        generation: u64,
+        seed: u64,
+        poses: Vec<Pose>,
+    },
+    FileFailed {
+        generation: u64,
+        message: String,
+    },
+    /// New live features (for the plot).
+    LiveFeatures {
+        session: u64,
+        features: Vec<[f32; 3]>,
+    },
+    /// One live chunk: its newly final (smoothed) poses, where the chunk starts, its seed and
+    /// how long the generator took.
+    LivePoses {
+        session: u64,
+        chunk_start: usize,
+        seed: u64,
+        poses: Vec<Pose>,
+        ms: f64,
+    },
+    /// Live input failed; with `stop` the analysis could not start at all.
+    LiveFailed {
+        session: u64,
+        message: String,
+        stop: bool,
+    },
+    /// Anything else that went wrong (a bad message, a missing model); the worker goes on.
+    Error {
+        message: String,
+    },
+}
+
+/// A message under construction, with the buffers it transfers.
+struct Out {
+    object: Object,
+    transfer: Array,
+}
+
+impl Out {
+    fn new(kind: &str) -> Self {
+        let out = Self {
+            object: Object::new(),
+            transfer: Array::new(),
+        };
+        out.set("type", &JsValue::from_str(kind))
+    }
+
+    fn set(self, key: &str, value: &JsValue) -> Self {
+        // Setting a property of a fresh plain object cannot fail.
+        let _ = Reflect::set(&self.object, &JsValue::from_str(key), value);
+        self
+    }
+
+    fn str(self, key: &str, value: &str) -> Self {
+        self.set(key, &JsValue::from_str(value))
+    }
+
+    fn u64(self, key: &str, value: u64) -> Self {
+        self.str(key, &value.to_string())
+    }
+
+    fn f64(self, key: &str, value: f64) -> Self {
+        self.set(key, &JsValue::from_f64(value))
+    }
+
+    /// A typed array whose buffer moves with the message.
+    fn moved(self, key: &str, array: &JsValue, buffer: JsValue) -> Self {
+        self.transfer.push(&buffer);
+        self.set(key, array)
+    }
+
+    fn floats(self, key: &str, values: &Float32Array) -> Self {
+        let buffer = values.buffer().into();
+        self.moved(key, values, buffer)
+    }
+
+    fn frames<const D: usize>(self, key: &str, frames: &[[f32; D]]) -> Self {
+        let flat: &[f32] = frames.as_flattened();
+        self.floats(key, &Float32Array::from(flat))
+    }
+
+    fn done(self) -> (JsValue, Array) {
+        (self.object.into(), self.transfer)
+    }
+}
+
+/// A received message's fields, with readable errors for anything missing or mistyped.
+struct In<'a>(&'a JsValue);
+
+impl In<'_> {
+    fn value(&self, key: &str) -> Result<JsValue, String> {
+        Reflect::get(self.0, &JsValue::from_str(key))
+            .ok()
+            .filter(|v| !v.is_undefined())
+            .ok_or_else(|| format!("message without `{key}`"))
+    }
+
+    fn opt(&self, key: &str) -> Option<JsValue> {
+        self.value(key).ok().filter(|v| !v.is_null())
+    }
+
+    fn str(&self, key: &str) -> Result<String, String> {
+        self.value(key)?
+            .as_string()
+            .ok_or_else(|| format!("`{key}` is not a string"))
+    }
+
+    fn opt_str(&self, key: &str) -> Option<String> {
+        self.opt(key).and_then(|v| v.as_string())
+    }
+
+    fn u64(&self, key: &str) -> Result<u64, String> {
+        self.str(key)?
+            .parse()
+            .map_err(|_| format!("`{key}` is not a whole number"))
+    }
+
+    fn f64(&self, key: &str) -> Result<f64, String> {
+        self.value(key)?
+            .as_f64()
+            .ok_or_else(|| format!("`{key}` is not a number"))
+    }
+
+    fn bool(&self, key: &str) -> Result<bool, String> {
+        self.value(key)?
+            .as_bool()
+            .ok_or_else(|| format!("`{key}` is not a boolean"))
+    }
+
+    fn floats(&self, key: &str) -> Result<Float32Array, String> {
+        self.value(key)?
+            .dyn_into()
+            .map_err(|_| format!("`{key}` is not a Float32Array"))
+    }
+
+    fn frames<const D: usize>(&self, key: &str) -> Result<Vec<[f32; D]>, String> {
+        let flat = self.floats(key)?.to_vec();
+        if flat.len() % D != 0 {
+            return Err(format!("`{key}` is not a whole number of {D}-value frames"));
+        }
+        Ok(flat
+            .chunks_exact(D)
+            .map(|c| std::array::from_fn(|i| c[i]))
+            .collect())
+    }
+}
+
+fn rate(value: u64) -> Result<u32, String> {
+    u32::try_from(value).map_err(|_| format!("sample rate {value} Hz is out of range"))
+}
+
+impl ToWorker {
+    /// The message's `type`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ToWorker::Init { .. } => "init",
+            ToWorker::Start { .. } => "start",
+            ToWorker::AnalysePiece { .. } => "analyse_piece",
+            ToWorker::Analyse { .. } => "analyse",
+            ToWorker::File { .. } => "file",
+            ToWorker::Seed { .. } => "seed",
+            ToWorker::LiveStart { .. } => "live_start",
+            ToWorker::LiveAudio { .. } => "live_audio",
+            ToWorker::LiveStop => "live_stop",
+        }
+    }
+
+    /// The message and the buffers to transfer with it.
+    pub fn encode(self) -> (JsValue, Array) {
+        let out = Out::new(self.kind());
+        match self {
+            ToWorker::Init { manifest, weights } => {
+                let buffer = weights.buffer().into();
+                out.set("manifest", &Uint8Array::from(manifest.as_slice()))
+                    .moved("weights", &weights, buffer)
+            }
+            ToWorker::Start { try_gpu, forced } => {
+                out.set("try_gpu", &JsValue::from_bool(try_gpu)).set(
+                    "forced",
+                    &forced.map_or(JsValue::NULL, |f| JsValue::from_str(&f)),
+                )
+            }
+            ToWorker::AnalysePiece { id, samples } => out.u64("id", id).floats("samples", &samples),
+            ToWorker::Analyse { id, sample_rate_hz } => {
+                out.u64("id", id).u64("rate", sample_rate_hz.into())
+            }
+            ToWorker::File {
+                generation,
+                seed,
+                features,
+            } => out
+                .u64("generation", generation)
+                .u64("seed", seed)
+                .frames("features", &features),
+            ToWorker::Seed { seed } => out.u64("seed", seed),
+            ToWorker::LiveStart {
+                session,
+                sample_rate_hz,
+                seed,
+            } => out
+                .u64("session", session)
+                .u64("rate", sample_rate_hz.into())
+                .u64("seed", seed),
+            ToWorker::LiveAudio { session, samples } => {
+                out.u64("session", session).floats("samples", &samples)
+            }
+            ToWorker::LiveStop => out,
+        }
+        .done()
+    }
+
+    pub fn decode(data: &JsValue) -> Result<Self, String> {
+        let m = In(data);
+        Ok(match m.str("type")?.as_str() {
+            "init" => ToWorker::Init {
+                manifest: m
+                    .value("manifest")?
+                    .dyn_into::<Uint8Array>()
+                    .map_err(|_| "`manifest` is not a Uint8Array")?
+                    .to_vec(),
+                weights: m
+                    .value("weights")?
+                    .dyn_into()
+                    .map_err(|_| "`weights` is not a Uint8Array")?,
+            },
+            "start" => ToWorker::Start {
+                try_gpu: m.bool("try_gpu")?,
+                forced: m.opt_str("forced"),
+            },
+            "analyse_piece" => ToWorker::AnalysePiece {
+                id: m.u64("id")?,
+                samples: m.floats("samples")?,
+            },
+            "analyse" => ToWorker::Analyse {
+                id: m.u64("id")?,
+                sample_rate_hz: rate(m.u64("rate")?)?,
+            },
+            "file" => ToWorker::File {
+                generation: m.u64("generation")?,
+                seed: m.u64("seed")?,
+                features: m.frames("features")?,
+            },
+            "seed" => ToWorker::Seed {
+                seed: m.u64("seed")?,
+            },
+            "live_start" => ToWorker::LiveStart {
+                session: m.u64("session")?,
+                sample_rate_hz: rate(m.u64("rate")?)?,
+                seed: m.u64("seed")?,
+            },
+            "live_audio" => ToWorker::LiveAudio {
+                session: m.u64("session")?,
+                samples: m.floats("samples")?,
+            },
+            "live_stop" => ToWorker::LiveStop,
+            other => return Err(format!("unknown message `{other}`")),
+        })
+    }
+}
+
+impl FromWorker {
+    /// The message's `type`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FromWorker::Loaded => "loaded",
+            FromWorker::LoadFailed { .. } => "load_failed",
+            FromWorker::Probe(_) => "probe",
+            FromWorker::Analysed { .. } => "analysed",
+            FromWorker::Progress { .. } => "progress",
+            FromWorker::Chunk { .. } => "chunk",
+            FromWorker::Motion { .. } => "motion",
+            FromWorker::FileFailed { .. } => "file_failed",
+            FromWorker::LiveFeatures { .. } => "live_features",
+            FromWorker::LivePoses { .. } => "live_poses",
+            FromWorker::LiveFailed { .. } => "live_failed",
+            FromWorker::Error { .. } => "error",
+        }
+    }
+
+    /// The message and the buffers to transfer with it.
+    pub fn encode(self) -> (JsValue, Array) {
+        let out = Out::new(self.kind());
+        match self {
+            FromWorker::Loaded => out,
+            FromWorker::LoadFailed { message } => out.str("message", &message),
+            FromWorker::Probe(p) => {
+                let out = out.set("gpu", &JsValue::from_bool(p.gpu));
+                let out = match p.check_ms {
+                    Some((gpu, cpu)) => out.f64("check_gpu_ms", gpu).f64("check_cpu_ms", cpu),
+                    None => out,
+                };
+                let out = match p.max_diff {
+                    Some(d) => out.f64("max_diff", d.into()),
+                    None => out,
+                };
+                match p.notice {
+                    Some(n) => out.str("notice", &n),
+                    None => out,
+                }
+            }
+            FromWorker::Analysed { id, result } => {
+                let out = out.u64("id", id);
+                match result {
+                    Ok(features) => out.frames("features", &features),
+                    Err(e) => out.str("error", &e),
+                }
+            }
+            FromWorker::Progress { generation, text } => {
+                out.u64("generation", generation).str("text", &text)
+            }
+            FromWorker::Chunk { ms } => out.f64("ms", ms),
+            FromWorker::Motion {
+                generation,
+                seed,
+                poses,
+            } => out
+                .u64("generation", generation)
+                .u64("seed", seed)
+                .frames("poses", &poses),
+            FromWorker::FileFailed {
+                generation,
+                message,
+            } => out.u64("generation", generation).str("message", &message),
+            FromWorker::LiveFeatures { session, features } => {
+                out.u64("session", session).frames("features", &features)
+            }
+            FromWorker::LivePoses {
+                session,
+                chunk_start,
+                seed,
+                poses,
+                ms,
+            } => out
+                .u64("session", session)
+                .u64("chunk_start", chunk_start as u64)
+                .u64("seed", seed)
+                .f64("ms", ms)
+                .frames("poses", &poses),
+            FromWorker::LiveFailed {
+                session,
+                message,
+                stop,
+            } => out
+                .u64("session", session)
+                .str("message", &message)
+                .set("stop", &JsValue::from_bool(stop)),
+            FromWorker::Error { message } => out.str("message", &message),
+        }
+        .done()
+    }
+
+    pub fn decode(data: &JsValue) -> Result<Self, String> {
+        let m = In(data);
+        Ok(match m.str("type")?.as_str() {
+            "loaded" => FromWorker::Loaded,
+            "load_failed" => FromWorker::LoadFailed {
+                message: m.str("message")?,
+            },
+            "probe" => FromWorker::Probe(ProbeReport {
+                gpu: m.bool("gpu")?,
+                check_ms: match (m.f64("check_gpu_ms"), m.f64("check_cpu_ms")) {
+                    (Ok(g), Ok(c)) => Some((g, c)),
+                    _ => None,
+                },
+                max_diff: m.f64("max_diff").ok().map(|d| d as f32),
+                notice: m.opt_str("notice"),
+            }),
+            "analysed" => FromWorker::Analysed {
+                id: m.u64("id")?,
+                result: match m.opt_str("error") {
+                    Some(e) => Err(e),
+                    None => Ok(m.frames("features")?),
+                },
+            },
+            "progress" => FromWorker::Progress {
+                generation: m.u64("generation")?,
+                text: m.str("text")?,
+            },
+            "chunk" => FromWorker::Chunk { ms: m.f64("ms")? },
+            "motion" => FromWorker::Motion {
+                generation: m.u64("generation")?,
+                seed: m.u64("seed")?,
+                poses: m.frames::<POSE_DIM>("poses")?,
+            },
+            "file_failed" => FromWorker::FileFailed {
+                generation: m.u64("generation")?,
+                message: m.str("message")?,
+            },
+            "live_features" => FromWorker::LiveFeatures {
+                session: m.u64("session")?,
+                features: m.frames("features")?,
+            },
+            "live_poses" => FromWorker::LivePoses {
+                session: m.u64("session")?,
+                chunk_start: usize::try_from(m.u64("chunk_start")?)
+                    .map_err(|_| "`chunk_start` is out of range")?,
+                seed: m.u64("seed")?,
+                ms: m.f64("ms")?,
+                poses: m.frames::<POSE_DIM>("poses")?,
+            },
+            "live_failed" => FromWorker::LiveFailed {
+                session: m.u64("session")?,
+                message: m.str("message")?,
+                stop: m.bool("stop")?,
+            },
+            "error" => FromWorker::Error {
+                message: m.str("message")?,
+            },
+            other => return Err(format!("unknown message `{other}`")),
+        })
+    }
+}
