@@ -125,14 +125,14 @@ fn tile<S: Simd, const MR: usize, const NP: usize>(
         std::array::from_fn(|j| w.panel(first + j).chunks_exact(PANEL));
     let mut acc = [[[s.splat(0.0); 2]; NP]; MR];
     for kk in 0..k {
+        let avs: [S::V; MR] = std::array::from_fn(|i| s.splat(a_rows[i][kk]));
         for j in 0..NP {
             let Some(b) = lines[j].next() else { break };
             let b0 = s.load(b);
             let b1 = s.load(&b[LANES..]);
             for i in 0..MR {
-                let av = s.splat(a_rows[i][kk]);
-                acc[i][j][0] = s.mul_add(av, b0, acc[i][j][0]);
-                acc[i][j][1] = s.mul_add(av, b1, acc[i][j][1]);
+                acc[i][j][0] = s.mul_add(avs[i], b0, acc[i][j][0]);
+                acc[i][j][1] = s.mul_add(avs[i], b1, acc[i][j][1]);
             }
         }
     }

@@ -8,14 +8,14 @@
 //! [`ChunkedSynthesis::next_inputs`], run them however, hand the outputs to
 //! [`ChunkedSynthesis::accept`]. Frames become final as soon as no later chunk can change them.
 //! Its output equals `synthesize` exactly (tested below), so a seed means the same motion in
-//! the CLI and in the page. Pure Rust: it builds and is tested natively too.
+//! the CLI and in the page.
 
-use gesture_model::generator::ChunkInput;
-use gesture_model::manifest::Manifest;
-use gesture_model::noise::chunk_noise;
-use gesture_model::skeleton::POSE_DIM;
-use gesture_model::synth::{normalise_features, place_chunk, Pose};
-use gesture_model::ModelError;
+use super::{chunk_count, normalise_features, place_chunk, Pose};
+use crate::error::ModelError;
+use crate::generator::ChunkInput;
+use crate::manifest::Manifest;
+use crate::noise::chunk_noise;
+use crate::skeleton::POSE_DIM;
 
 /// Synthesis of one or more takes (one per seed) over a growing sequence of feature frames.
 #[derive(Debug, Clone)]
@@ -123,7 +123,7 @@ impl ChunkedSynthesis {
         if self.frames == 0 {
             0
         } else {
-            gesture_model::synth::chunk_count(self.frames, self.chunk_frames, self.hop_frames)
+            chunk_count(self.frames, self.chunk_frames, self.hop_frames)
         }
     }
 
@@ -215,8 +215,8 @@ impl ChunkedSynthesis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gesture_model::synth::{synthesize, Smoothing};
-    use gesture_model::{ChunkGenerator, CpuGenerator, Model};
+    use crate::synth::{synthesize, Smoothing};
+    use crate::{ChunkGenerator, CpuGenerator, Model};
 
     fn features(frames: usize) -> Vec<[f32; 3]> {
         (0..frames)

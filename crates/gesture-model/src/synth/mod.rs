@@ -10,6 +10,12 @@
 //! One seed runs as one chained sequence ([`ChunkGenerator::generate_sequence`]: a GPU generator
 //! keeps the chain of seeds on the device); several seeds for the same audio run as one batch
 //! per chunk index, so a GPU generator sees `B = seeds.len()` chunks per call.
+//! [`ChunkedSynthesis`] is the same algorithm as a state machine, one chunk at a time, for
+//! generators that answer asynchronously and for live input.
+
+mod chunked;
+
+pub use chunked::ChunkedSynthesis;
 
 use glam::{Quat, Vec3};
 
