@@ -23,6 +23,7 @@ use std::sync::Arc;
 use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
 use gesture_model::manifest::Manifest;
 use gesture_model::skeleton::POSE_DIM;
+use gesture_model::synth::ChunkedSynthesis;
 use gesture_model::weights::GeneratorWeights;
 use gesture_model::{ChunkGenerator, FastGenerator, Model, ModelError, MOTION_FPS};
 use prosody::{ProsodyConfig, StreamingModelExtractor};
@@ -31,7 +32,6 @@ use wasm_bindgen::prelude::*;
 use super::clock::{now_ms, sleep_ms};
 use super::gpu_generator::WebGpuGenerator;
 use super::protocol::{FromWorker, ProbeReport, ToWorker};
-use crate::synthesis::ChunkedSynthesis;
 
 /// Generator batches the GPU buffers are sized for.
 const GPU_MAX_BATCH: usize = 4;
