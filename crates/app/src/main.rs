@@ -1,7 +1,7 @@
 //! `gesticulate`: the native command-line program of Gesticulate.
 //!
-//! Subcommands turn speech into prosody features (`features`) and measure the pipeline
-//! (`bench`). Every subcommand has `--help`.
+//! Subcommands turn speech into prosody features (`features`) and motion (`synth`), render
+//! the avatar (`render`) and measure the pipeline (`bench`). Every subcommand has `--help`.
 
 use std::process::ExitCode;
 

@@ -30,6 +30,26 @@ impl Biquad {
         }
     }
 
+    /// Group delay at `freq_hz` for a signal sampled at `rate_hz`, in seconds: how far the
+    /// causal filter holds motion back around that frequency (the derivative of its phase).
+    pub fn group_delay_s(&self, freq_hz: f64, rate_hz: f64) -> f64 {
+        let phase = |w: f64| {
+            // H(e^jw) = (b0 + b1 e^-jw + b2 e^-2jw) / (1 + a1 e^-jw + a2 e^-2jw).
+            let num = (
+                self.b[0] + self.b[1] * w.cos() + self.b[2] * (2.0 * w).cos(),
+                -self.b[1] * w.sin() - self.b[2] * (2.0 * w).sin(),
+            );
+            let den = (
+                1.0 + self.a[0] * w.cos() + self.a[1] * (2.0 * w).cos(),
+                -self.a[0] * w.sin() - self.a[1] * (2.0 * w).sin(),
+            );
+            num.1.atan2(num.0) - den.1.atan2(den.0)
+        };
+        let w = 2.0 * std::f64::consts::PI * freq_hz / rate_hz;
+        let dw = 1e-5;
+        -(phase(w + dw) - phase(w - dw)) / (2.0 * dw) / rate_hz
+    }
+
     /// Direct-form-II-transposed state for a signal that has been `x0` forever.
     fn steady_state(&self, x0: f64) -> [f64; 2] {
         let gain = self.b.iter().sum::<f64>() / (1.0 + self.a[0] + self.a[1]);
@@ -114,6 +134,17 @@ impl<const D: usize> CausalSmoother<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn group_delay_of_the_butterworth_is_the_analog_one_at_low_frequency() {
+        // A 2nd-order Butterworth delays low frequencies by sqrt(2) / (2 pi fc).
+        let filter = Biquad::butterworth_lowpass(2.5, 20.0);
+        let analog = std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * 2.5);
+        let delay = filter.group_delay_s(0.05, 20.0);
+        assert!((delay - analog).abs() < 0.1 * analog, "{delay} vs {analog}");
+        // The delay grows towards the cut-off.
+        assert!(filter.group_delay_s(2.0, 20.0) > delay);
+    }
 
     fn sine(freq_hz: f32, frames: usize) -> Vec<f32> {
         (0..frames)

@@ -8,14 +8,18 @@ use clap::Subcommand;
 pub enum BenchCommand {
     /// Prosody extraction: ours natively (and in wasm when built) against Praat (parselmouth).
     Features(super::bench_features::BenchFeaturesArgs),
-    /// The generator: WGSL on the GPU (B=1 latency, batched throughput) against the CPU
-    /// reference and PyTorch on CPU.
+    /// The generators: WGSL on the GPU, the fast CPU path and the CPU reference (B=1 latency,
+    /// batched throughput) against PyTorch on CPU.
     Generator(super::bench_generator::BenchGeneratorArgs),
+    /// The live path at real-time pace: voice onset to motion, and the shown frames against
+    /// the file path's.
+    Live(super::bench_live::BenchLiveArgs),
 }
 
 pub fn run(command: &BenchCommand) -> Result<()> {
     match command {
         BenchCommand::Features(args) => super::bench_features::run(args),
         BenchCommand::Generator(args) => super::bench_generator::run(args),
+        BenchCommand::Live(args) => super::bench_live::run(args),
     }
 }

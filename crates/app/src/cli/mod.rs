@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 pub mod bench;
 pub mod bench_features;
 pub mod bench_generator;
+pub mod bench_live;
 pub mod features;
 pub mod render;
 pub mod synth;

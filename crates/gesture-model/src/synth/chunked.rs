@@ -160,6 +160,88 @@ impl ChunkedSynthesis {
         )
     }
 
+    /// The inputs of the next chunk as far as it is heard, for live input: its features up to
+    /// the newest frame and the training mean (normalised 0) for the frames not heard yet.
+    /// `None` when the chunk is complete ([`Self::next_inputs`] gives it) or the features are
+    /// finished. Run through the generator, they give a provisional estimate of the chunk for
+    /// [`Self::provisional_motion`]; once the chunk's audio is complete its canonical output
+    /// replaces the estimate, so seeds and reproducibility are those of the file path.
+    pub fn provisional_inputs(&self) -> Option<Vec<ChunkInput>> {
+        if self.finished || self.next_inputs().is_some() {
+            return None;
+        }
+        let k = self.chunks_done;
+        let start = k * self.hop_frames;
+        let f = self.audio_dim;
+        let window: Vec<f32> = (0..self.chunk_frames)
+            .flat_map(|t| {
+                let src = start + t;
+                let heard = src < self.frames;
+                (0..f).map(move |d| if heard { self.audio[src * f + d] } else { 0.0 })
+            })
+            .collect();
+        Some(
+            self.seeds
+                .iter()
+                .zip(&self.seed_poses)
+                .map(|(&seed, poses)| ChunkInput {
+                    audio: window.clone(),
+                    z: chunk_noise(seed, k as u64, self.noise_dim),
+                    seed: poses.clone(),
+                })
+                .collect(),
+        )
+    }
+
+    /// De-normalised motion of take `take`, frames `from .. to`, where the frames past
+    /// [`Self::final_frames`] come from `provisional`, the generator's output for
+    /// [`Self::provisional_inputs`] (cross-faded into the previous chunk as the canonical chunk
+    /// will be). Frames beyond the provisional chunk are not returned.
+    pub fn provisional_motion(
+        &self,
+        take: usize,
+        provisional: &[f32],
+        from: usize,
+        to: usize,
+    ) -> Result<Vec<Pose>, ModelError> {
+        if provisional.len() != self.chunk_frames * POSE_DIM {
+            return Err(ModelError::input(
+                "provisional output",
+                "has the wrong size",
+            ));
+        }
+        let Some(timeline) = self.timelines.get(take) else {
+            return Err(ModelError::input("take", format!("{take} does not exist")));
+        };
+        let (k, hop) = (self.chunks_done, self.hop_frames);
+        let start = k * hop;
+        let to = to.min(start + self.chunk_frames);
+        let mut out = Vec::with_capacity(to.saturating_sub(from));
+        for frame in from..to {
+            let mut pose = if frame < start {
+                *timeline.get(frame).ok_or_else(|| {
+                    ModelError::input("frame", format!("{frame} is not generated yet"))
+                })?
+            } else {
+                let t = frame - start;
+                let mut p = [0.0; POSE_DIM];
+                p.copy_from_slice(&provisional[t * POSE_DIM..(t + 1) * POSE_DIM]);
+                if k > 0 && t < self.seed_frames {
+                    let w_prev = super::crossfade_weight(t, self.seed_frames);
+                    for (v, prev) in p.iter_mut().zip(&timeline[frame]) {
+                        *v = w_prev * prev + (1.0 - w_prev) * *v;
+                    }
+                }
+                p
+            };
+            for ((v, m), s) in pose.iter_mut().zip(&self.motion_mean).zip(&self.motion_std) {
+                *v = *v * s + m;
+            }
+            out.push(pose);
+        }
+        Ok(out)
+    }
+
     /// Takes the generator's outputs for the inputs of [`Self::next_inputs`].
     pub fn accept(&mut self, outputs: &[Vec<f32>]) -> Result<(), ModelError> {
         let (chunk, seed_frames, hop) = (self.chunk_frames, self.seed_frames, self.hop_frames);

@@ -11,11 +11,14 @@
 //! keeps the chain of seeds on the device); several seeds for the same audio run as one batch
 //! per chunk index, so a GPU generator sees `B = seeds.len()` chunks per call.
 //! [`ChunkedSynthesis`] is the same algorithm as a state machine, one chunk at a time, for
-//! generators that answer asynchronously and for live input.
+//! generators that answer asynchronously; [`live::LiveSynthesis`] drives it for live input,
+//! showing provisional estimates of the chunk being heard a few frames behind the audio.
 
 mod chunked;
+pub mod live;
 
 pub use chunked::ChunkedSynthesis;
+pub use live::LiveSynthesis;
 
 use glam::{Quat, Vec3};
 

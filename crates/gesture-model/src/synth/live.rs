@@ -1,0 +1,290 @@
+//! Live synthesis with provisional chunks: motion a few frames behind the newest audio.
+//!
+//! [`ChunkedSynthesis`] can only finalise a chunk's frames once all 34 frames of its audio are
+//! heard, so live motion would trail the voice by a whole hop (1.5 s). Here the chunks stay
+//! on the same grid (34 frames, hop 30, seeds from the previous canonical chunk), but every
+//! `every_frames` new feature frames the chunk being heard is also run *provisionally*: with
+//! the audio heard so far and the training mean (normalised 0) for the rest. The frames up to
+//! `lookahead_frames` before the newest one are shown from the newest such estimate; a frame
+//! once shown is never revised. When a chunk's audio is complete its canonical output replaces
+//! the estimate, so the chunks handed on as seeds, the seeds' reproducibility and everything
+//! after are exactly the file path's; only the shown frames are early estimates.
+//!
+//! A state machine like [`ChunkedSynthesis`], so asynchronous generators (the browser's GPU)
+//! can drive it: ask [`LiveSynthesis::next_run`], run its inputs, hand the outputs to
+//! [`LiveSynthesis::accept`], collect [`LiveSynthesis::take_shown`].
+//! [`LiveSynthesis::push_and_run`] does all of it with a synchronous generator.
+
+use super::{ChunkedSynthesis, Pose};
+use crate::error::ModelError;
+use crate::generator::{ChunkGenerator, ChunkInput};
+use crate::manifest::Manifest;
+
+/// Frames a shown frame trails the newest heard frame by default (100 ms at 20 fps).
+pub const DEFAULT_LOOKAHEAD_FRAMES: usize = 2;
+
+/// Which kind of generator run [`LiveSynthesis::next_run`] asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunKind {
+    /// A complete chunk: its output is final.
+    Canonical,
+    /// The chunk being heard, padded with the training mean: an estimate.
+    Provisional,
+}
+
+/// One generator run: what it is, and its inputs (one chunk).
+#[derive(Debug, Clone)]
+pub struct LiveRun {
+    pub kind: RunKind,
+    pub inputs: Vec<ChunkInput>,
+}
+
+/// Live synthesis of one take (see the module docs).
+#[derive(Debug, Clone)]
+pub struct LiveSynthesis {
+    chunked: ChunkedSynthesis,
+    lookahead_frames: usize,
+    every_frames: usize,
+    /// Frames shown so far.
+    shown: usize,
+    /// Feature frames pushed since the newest provisional run.
+    since_run: usize,
+    /// The newest provisional output and the chunk it estimates.
+    provisional: Option<(usize, Vec<f32>)>,
+}
+
+impl LiveSynthesis {
+    /// Live synthesis with noise seed `seed`, frames shown `lookahead_frames` behind the newest
+    /// audio, a provisional run every `every_frames` new frames (at least 1).
+    pub fn new(
+        manifest: &Manifest,
+        seed: u64,
+        lookahead_frames: usize,
+        every_frames: usize,
+    ) -> Self {
+        Self {
+            chunked: ChunkedSynthesis::new(manifest, &[seed]),
+            lookahead_frames,
+            every_frames: every_frames.max(1),
+            shown: 0,
+            since_run: 0,
+            provisional: None,
+        }
+    }
+
+    /// The underlying canonical synthesis.
+    pub fn chunked(&self) -> &ChunkedSynthesis {
+        &self.chunked
+    }
+
+    /// New feature frames pushed between provisional runs.
+    pub fn every_frames(&self) -> usize {
+        self.every_frames
+    }
+
+    /// Changes how often the provisional chunk is re-run (for a generator that turns out
+    /// slower or faster than expected).
+    pub fn set_every_frames(&mut self, every_frames: usize) {
+        self.every_frames = every_frames.max(1);
+    }
+
+    /// Changes the noise seed from the next chunk on ([`ChunkedSynthesis::reseed`]).
+    pub fn reseed(&mut self, seed: u64) {
+        if self.chunked.seeds().first() != Some(&seed) {
+            self.chunked.reseed(0, seed);
+            self.provisional = None;
+        }
+    }
+
+    /// Frames shown so far.
+    pub fn shown_frames(&self) -> usize {
+        self.shown
+    }
+
+    /// Appends 20 fps prosody frames.
+    pub fn push_features(&mut self, features: &[[f32; 3]]) -> Result<(), ModelError> {
+        self.chunked.push_features(features)?;
+        self.since_run += features.len();
+        Ok(())
+    }
+
+    /// Frames that may be shown now: those `lookahead_frames` or more behind the newest.
+    fn target(&self) -> usize {
+        self.chunked
+            .feature_frames()
+            .saturating_sub(self.lookahead_frames)
+    }
+
+    /// Whether the newest provisional output estimates the chunk being heard and fewer than
+    /// `every_frames` frames came since it: frames are shown from it, else a new run is due.
+    fn provisional_is_fresh(&self) -> bool {
+        self.since_run < self.every_frames
+            && self
+                .provisional
+                .as_ref()
+                .is_some_and(|(k, _)| *k == self.chunked.chunks_done())
+    }
+
+    /// The generator run needed next, if any: a complete chunk first; else, when frames past
+    /// the canonical ones are due and the newest estimate is older than `every_frames` frames
+    /// (or of another chunk), a provisional run of the chunk being heard.
+    pub fn next_run(&self) -> Option<LiveRun> {
+        if let Some(inputs) = self.chunked.next_inputs() {
+            return Some(LiveRun {
+                kind: RunKind::Canonical,
+                inputs,
+            });
+        }
+        let due = self.target() > self.shown.max(self.chunked.final_frames());
+        if !due || self.provisional_is_fresh() {
+            return None;
+        }
+        self.chunked.provisional_inputs().map(|inputs| LiveRun {
+            kind: RunKind::Provisional,
+            inputs,
+        })
+    }
+
+    /// Takes the generator's outputs for a run from [`Self::next_run`].
+    pub fn accept(&mut self, kind: RunKind, outputs: &[Vec<f32>]) -> Result<(), ModelError> {
+        match kind {
+            RunKind::Canonical => self.chunked.accept(outputs),
+            RunKind::Provisional => {
+                let out = outputs
+                    .first()
+                    .ok_or_else(|| ModelError::input("generator output", "is empty"))?;
+                self.provisional = Some((self.chunked.chunks_done(), out.clone()));
+                self.since_run = 0;
+                Ok(())
+            }
+        }
+    }
+
+    /// The de-normalised frames that have become showable since the last call, each once:
+    /// canonical frames where they are final, else the newest estimate's while it is fresh
+    /// (frames wait for [`Self::next_run`]'s provisional run otherwise).
+    pub fn take_shown(&mut self) -> Vec<Pose> {
+        let target = self.target();
+        let final_frames = self.chunked.final_frames();
+        let mut out = Vec::new();
+        if self.shown < final_frames {
+            let to = final_frames.min(target);
+            out.extend(self.chunked.motion(0, self.shown, to));
+            self.shown = self.shown.max(to);
+        }
+        if self.shown < target && self.provisional_is_fresh() {
+            if let Some((_, provisional)) = &self.provisional {
+                if let Ok(frames) =
+                    self.chunked
+                        .provisional_motion(0, provisional, self.shown, target)
+                {
+                    self.shown += frames.len();
+                    out.extend(frames);
+                }
+            }
+        }
+        out
+    }
+
+    /// Pushes `features`, runs `generator` as often as needed and returns the newly shown
+    /// frames.
+    pub fn push_and_run(
+        &mut self,
+        features: &[[f32; 3]],
+        generator: &mut dyn ChunkGenerator,
+    ) -> Result<Vec<Pose>, ModelError> {
+        self.push_features(features)?;
+        let mut shown = Vec::new();
+        loop {
+            shown.extend(self.take_shown());
+            let Some(run) = self.next_run() else { break };
+            let outputs = generator.generate(&run.inputs)?;
+            self.accept(run.kind, &outputs)?;
+        }
+        Ok(shown)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{synthesize, Smoothing};
+    use crate::{FastGenerator, Model};
+
+    fn features(frames: usize) -> Vec<[f32; 3]> {
+        (0..frames)
+            .map(|i| {
+                let t = i as f32 * 0.05;
+                [-30.0 + 10.0 * (t * 3.0).sin(), 50.0 + 4.0 * t.cos(), 0.5]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shown_frames_trail_the_audio_by_the_lookahead_and_stay_near_the_file_path() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = FastGenerator::new(&model.weights, 1).expect("generator");
+        let feats = features(130);
+        let want = synthesize(
+            &model.manifest,
+            &mut generator,
+            &feats,
+            &[5],
+            Smoothing::None,
+        )
+        .expect("file synthesis")
+        .remove(0);
+        for lookahead in [0, 2, 4] {
+            let mut live = LiveSynthesis::new(&model.manifest, 5, lookahead, 1);
+            let mut shown = Vec::new();
+            for (n, f) in feats.iter().enumerate() {
+                shown.extend(
+                    live.push_and_run(std::slice::from_ref(f), &mut generator)
+                        .expect("live synthesis"),
+                );
+                assert_eq!(shown.len(), (n + 1).saturating_sub(lookahead), "frame {n}");
+            }
+            // Frames in the first part of each chunk are final from the canonical output; the
+            // estimates elsewhere stay close to it (degrees of rotation-vector components).
+            let mut sq = 0.0f64;
+            for (a, b) in shown.iter().zip(&want) {
+                for (x, y) in a.iter().zip(b) {
+                    sq += f64::from((x - y).to_degrees()).powi(2);
+                }
+            }
+            let rms = (sq / (shown.len() * 36) as f64).sqrt();
+            eprintln!("lookahead {lookahead}: {rms:.3} degrees RMS from the file path");
+            assert!(
+                rms > 0.0 && rms < 5.0,
+                "lookahead {lookahead}: {rms} degrees"
+            );
+            // The chunks handed on are the file path's: the canonical timeline is identical.
+            let canonical = live.chunked().motion(0, 0, live.chunked().final_frames());
+            assert_eq!(canonical[..], want[..canonical.len()]);
+        }
+    }
+
+    #[test]
+    fn every_frames_sets_how_often_the_estimate_is_rerun() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = FastGenerator::new(&model.weights, 1).expect("generator");
+        for every in [1, 3] {
+            let mut live = LiveSynthesis::new(&model.manifest, 1, 2, every);
+            let mut provisional_runs = 0;
+            for f in features(90) {
+                live.push_features(&[f]).expect("features");
+                loop {
+                    live.take_shown();
+                    let Some(run) = live.next_run() else { break };
+                    if run.kind == RunKind::Provisional {
+                        provisional_runs += 1;
+                    }
+                    let out = generator.generate(&run.inputs).expect("runs");
+                    live.accept(run.kind, &out).expect("accepted");
+                }
+            }
+            eprintln!("every {every}: {provisional_runs} provisional runs over 90 frames");
+            assert!(provisional_runs <= 90 / every + 3 && provisional_runs >= 90 / every / 2);
+        }
+    }
+}
