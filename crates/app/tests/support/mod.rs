@@ -26,6 +26,7 @@ pub fn speech(name: &str) -> Option<PathBuf> {
 }
 
 /// A fresh folder for one test's files (`suite` and `name` keep tests apart).
+#[allow(dead_code)] // Each test crate compiles this module; not every one writes files.
 pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
     let dir =
         std::env::temp_dir().join(format!("gesticulate-{suite}-{}-{name}", std::process::id()));
