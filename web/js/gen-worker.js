@@ -12,7 +12,9 @@ function deliver(data) {
   try {
     genWorkerMessage(data);
   } catch (e) {
-    self.postMessage({ type: 'error', message: `the generation worker failed: ${e && e.message ? e.message : e}` });
+    // The page waits for the model at start: a failure then is a failed load.
+    const type = data && data.type === 'init' ? 'load_failed' : 'error';
+    self.postMessage({ type, message: `the generation worker failed: ${e && e.message ? e.message : e}` });
   }
 }
 

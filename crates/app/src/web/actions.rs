@@ -96,10 +96,10 @@ async fn analyse(
     samples: &[f32],
     sample_rate_hz: u32,
 ) -> Result<Vec<[f32; 3]>, String> {
-    let id = {
+    let (id, errors) = {
         let mut s = shared.borrow_mut();
         s.analysis_id += 1;
-        s.analysis_id
+        (s.analysis_id, s.worker_errors)
     };
     for (k, piece) in samples.chunks(ANALYSIS_PIECE).enumerate() {
         if k > 0 {
@@ -130,6 +130,12 @@ async fn analyse(
             let mut s = shared.borrow_mut();
             if let Some(i) = s.analyses.iter().position(|(got, _)| *got == id) {
                 return s.analyses.swap_remove(i).1;
+            }
+            if s.worker_errors != errors {
+                return Err(s
+                    .error
+                    .clone()
+                    .unwrap_or_else(|| "the generation worker failed".to_string()));
             }
         }
         sleep_ms(20).await;

@@ -60,6 +60,7 @@ impl GenWorker {
                     if s.model_loaded.is_none() {
                         s.model_loaded = Some(Err(message.clone()));
                     }
+                    s.worker_errors += 1;
                     s.error = Some(message);
                     s.progress = None;
                     s.file_job = None;

@@ -109,6 +109,14 @@ fn post(message: FromWorker) {
 /// goes on.
 #[wasm_bindgen(js_name = genWorkerMessage)]
 pub fn gen_worker_message(data: JsValue) {
+    static PANIC_HOOK: std::sync::Once = std::sync::Once::new();
+    // eframe logs the page's panics; the worker logs its own (the page then hears of the
+    // failure through the worker's error event).
+    PANIC_HOOK.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            web_sys::console::error_1(&format!("gesticulate worker: {info}").into());
+        }));
+    });
     let message = match ToWorker::decode(&data) {
         Ok(m) => m,
         Err(e) => {

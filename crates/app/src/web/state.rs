@@ -113,6 +113,8 @@ pub struct State {
     /// Analysis replies not yet collected: (request id, features or why not).
     pub analyses: Vec<(u64, Analysis)>,
     pub analysis_id: u64,
+    /// Uncaught errors the worker has reported (a request waiting across one gives up).
+    pub worker_errors: u64,
     pub backend: String,
     pub adapter: String,
     /// Avatar texture resolution relative to the view (below 1 on software renderers).
@@ -172,6 +174,7 @@ impl State {
             model_loaded: None,
             analyses: Vec::new(),
             analysis_id: 0,
+            worker_errors: 0,
             backend: "starting".to_string(),
             adapter: String::new(),
             render_scale: 1.0,
