@@ -50,7 +50,7 @@ impl Default for ProsodyConfig {
             octave_jump_cost: 0.35,
             voiced_unvoiced_cost: 0.14,
             max_candidates: 15,
-            path_lag_frames: 20,
+            path_lag_frames: 10,
             initial_f0_semitone: 50.0,
             power_floor_db: -100.0,
         }

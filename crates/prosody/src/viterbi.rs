@@ -3,8 +3,10 @@
 //! Praat chooses among each frame's candidates with a Viterbi search over the whole sound. A
 //! live microphone has no "whole sound", so we decide frame `t` once frame `t + lag` is known,
 //! by tracing back the best path ending there. Batch extraction runs the very same search, which
-//! is what makes streaming and batch output identical; with a lag of 200 ms the decisions
-//! practically never differ from a global search.
+//! is what makes streaming and batch output identical. The default lag is 100 ms: on the
+//! shared speech clips it decides 0.15% of model frames differently from a 200 ms lag, and F0
+//! agreement with Praat stays within half a point on every clip, while live input waits
+//! 100 ms less.
 //!
 //! Scores (higher is better), as in Praat's `Pitch_pathFinder`:
 //! - voiced candidate: `strength - octave_cost * log2(ceiling / f)`;
