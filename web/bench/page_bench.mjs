@@ -2,11 +2,14 @@
 // gzip), then for the WebGPU path and the WebGL2 + CPU-generator path: time to the first
 // animated frame, fps and p95 frame time at 960x540 in headless Chromium, generator ms per
 // chunk in the page, mic-to-motion latency. Run after scripts/build-web.sh:
-//   node web/bench/page_bench.mjs [webgpu|webgl2|both]
+//   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both]
+// `cpu` (also part of `both`): the page's CPU generator against the native fast path, timed
+// before and after it on the same machine.
+import { execFile, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import zlib from 'node:zlib';
-import { DIST, dataFile, serve, launch, openPage, status, waitForStatus } from '../tests/harness.mjs';
+import { DIST, ROOT, dataFile, serve, launch, openPage, status, waitForStatus } from '../tests/harness.mjs';
 
 const SPEECH = 'speech/reading_short.wav';
 
@@ -90,11 +93,74 @@ async function benchPath(name, webgpu) {
   }
 }
 
+const NATIVE_BENCH = ['bench', 'generator', '--no-gpu', '--no-torch', '--json', '--repeats', '30', '--file-s', '1'];
+const nativeBin = () => {
+  const bin = path.join(ROOT, 'target', 'release', 'gesticulate');
+  return fs.existsSync(bin) ? bin : null;
+};
+
+/// The native fast CPU generator's B=1 ms per chunk on this machine now (the release
+/// `gesticulate` program), or null when it is not built.
+function nativeFastMs() {
+  const bin = nativeBin();
+  if (!bin) return null;
+  const out = execFileSync(bin, NATIVE_BENCH, { cwd: ROOT, stdio: ['ignore', 'pipe', 'ignore'] });
+  return JSON.parse(out.toString()).cpu_fast_b1_ms;
+}
+
+/// The same, run while something else runs (a promise of the figure, or null).
+function nativeFastMsMeanwhile() {
+  const bin = nativeBin();
+  if (!bin) return Promise.resolve(null);
+  return new Promise((resolve) => {
+    execFile(bin, NATIVE_BENCH, { cwd: ROOT }, (err, stdout) => resolve(err ? null : JSON.parse(stdout).cpu_fast_b1_ms));
+  });
+}
+
+/// The page's CPU generator (in the worker, wasm simd128) against the native fast path on
+/// the same machine: before and after the page runs, and while it runs (both then share the
+/// cores with the page's drawing). Each seed regenerates the whole file take chunk by chunk
+/// (B=1).
+async function benchCpuGenerator() {
+  const speech = dataFile(SPEECH);
+  if (!speech) return;
+  const before = nativeFastMs();
+  const server = await serve();
+  const browser = await launch({ webgpu: true });
+  const samples = [];
+  let meanwhile = null;
+  try {
+    const { page } = await openPage(browser.context, server.url, '?generator=cpu' + (process.env.PAGE_QUERY || ''));
+    await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
+    await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+    const concurrent = nativeFastMsMeanwhile();
+    for (let seed = 2; seed < 12; seed += 1) {
+      await page.evaluate((n) => window.gesticulate.setSeed(n), seed);
+      samples.push((await status(page)).last_generator_ms);
+    }
+    meanwhile = await concurrent;
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+  const after = nativeFastMs();
+  samples.sort((a, b) => a - b);
+  const median = samples[Math.floor(samples.length / 2)];
+  console.log(`[CPU generator] page (worker, wasm): median ${median.toFixed(2)} ms per chunk over ${samples.length} takes (${samples[0].toFixed(2)}..${samples.at(-1).toFixed(2)})`);
+  if (before === null) {
+    console.log('[CPU generator] native figure: build target/release/gesticulate');
+    return;
+  }
+  const idle = (before + after) / 2;
+  console.log(`[CPU generator] native fast path: ${before.toFixed(2)} ms before, ${after.toFixed(2)} ms after (page/native ${(median / idle).toFixed(2)}x), ${meanwhile?.toFixed(2)} ms while the page ran (${meanwhile ? (median / meanwhile).toFixed(2) : '-'}x)`);
+}
+
 const which = process.argv[2] || 'both';
-if (!['webgpu', 'webgl2', 'both'].includes(which)) {
-  console.error(`usage: node web/bench/page_bench.mjs [webgpu|webgl2|both], not ${which}`);
+if (!['webgpu', 'webgl2', 'both', 'cpu'].includes(which)) {
+  console.error(`usage: node web/bench/page_bench.mjs [webgpu|webgl2|both|cpu], not ${which}`);
   process.exit(2);
 }
 reportSize();
-if (which !== 'webgl2') await benchPath('WebGPU', true);
-if (which !== 'webgpu') await benchPath('WebGL2', false);
+if (which === 'cpu' || which === 'both') await benchCpuGenerator();
+if (which === 'webgpu' || which === 'both') await benchPath('WebGPU', true);
+if (which === 'webgl2' || which === 'both') await benchPath('WebGL2', false);
