@@ -10,10 +10,8 @@
 
 use gesture_model::fast::simd::Backend;
 use gesture_model::golden::Golden;
-use gesture_model::noise::chunk_noise;
-use gesture_model::{
-    ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, SequenceChunk,
-};
+use gesture_model::noise::{chunk_noise, random_chunk_inputs};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
 use wasm_bindgen::prelude::*;
 
 /// Decodes a WAV file's bytes to mono samples.
@@ -37,23 +35,6 @@ pub fn extract_model_frames(samples: &[f32], sample_rate_hz: u32) -> Result<u32,
     let frames =
         prosody::extract_model_frames(samples, sample_rate_hz, &prosody::ProsodyConfig::default())?;
     Ok(frames.len() as u32)
-}
-
-/// Random normalised inputs for `count` chunks of `model` (the seed poses zero after the seed
-/// frames, as the model expects).
-fn random_inputs(model: &Model, count: usize, salt: u64) -> Vec<ChunkInput> {
-    let a = model.manifest.architecture;
-    (0..count as u64)
-        .map(|k| {
-            let mut seed = chunk_noise(salt + 3, k, a.chunk_frames * a.pose_dim);
-            seed[a.seed_frames * a.pose_dim..].fill(0.0);
-            ChunkInput {
-                audio: chunk_noise(salt + 1, k, a.chunk_frames * a.audio_dim),
-                z: chunk_noise(salt + 2, k, a.noise_dim),
-                seed,
-            }
-        })
-        .collect()
 }
 
 fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
@@ -89,11 +70,11 @@ pub fn fast_generator_check() -> Result<String, JsError> {
     );
     cases.push(format!("\"golden\": {golden_diff}"));
     for batch in [1, 3, 16] {
-        let inputs = random_inputs(&model, batch, 10 * batch as u64);
+        let inputs = random_chunk_inputs(&model.manifest.architecture, batch, 10 * batch as u64);
         let diff = max_abs_diff(&fast.generate(&inputs)?, &reference.generate(&inputs)?);
         cases.push(format!("\"batch_{batch}\": {diff}"));
     }
-    let chunks: Vec<SequenceChunk> = random_inputs(&model, 70, 100)
+    let chunks: Vec<SequenceChunk> = random_chunk_inputs(&model.manifest.architecture, 70, 100)
         .into_iter()
         .map(|i| SequenceChunk {
             audio: i.audio,
@@ -127,7 +108,7 @@ pub fn time_fast_generator(
 ) -> Result<f64, JsError> {
     let model = Model::bundled()?;
     let batch = batch.max(1);
-    let inputs = random_inputs(&model, batch, 1);
+    let inputs = random_chunk_inputs(&model.manifest.architecture, batch, 1);
     let backend = if portable {
         Backend::Portable
     } else {

@@ -11,8 +11,8 @@ use gesture_gpu::{
     headless_device, headless_device_with, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS,
 };
 use gesture_model::golden::Golden;
-use gesture_model::noise::chunk_noise;
-use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, SequenceChunk};
+use gesture_model::noise::{chunk_noise, random_chunk_inputs};
+use gesture_model::{ChunkGenerator, CpuGenerator, Model, SequenceChunk};
 
 /// Largest allowed |GPU - reference| per element, normalised units.
 const GPU_TOLERANCE: f32 = 1e-4;
@@ -62,22 +62,6 @@ fn max_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// Inputs with varied audio, z and seeds, deterministic in `k`.
-fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
-    let a = model.manifest.architecture;
-    (0..count)
-        .map(|k| ChunkInput {
-            audio: chunk_noise(100 + k as u64, 0, a.chunk_frames * a.audio_dim),
-            z: chunk_noise(200 + k as u64, 0, a.noise_dim),
-            seed: {
-                let mut seed = chunk_noise(300 + k as u64, 0, a.chunk_frames * a.pose_dim);
-                seed[a.seed_frames * a.pose_dim..].fill(0.0);
-                seed
-            },
-        })
-        .collect()
-}
-
 fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
     let Some(gpu) = device() else { return };
     check_on(&gpu, model, batch, max_batch);
@@ -87,7 +71,7 @@ fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
 fn check_on(gpu: &HeadlessDevice, model: &Model, batch: usize, max_batch: usize) -> Option<usize> {
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, max_batch).expect("supported");
-    let inputs = inputs(model, batch);
+    let inputs = random_chunk_inputs(&model.manifest.architecture, batch, 100);
     let cpu = CpuGenerator::new(model.weights.clone());
     let want: Vec<Vec<f32>> = inputs
         .iter()
@@ -178,7 +162,7 @@ fn batch_items_do_not_interfere_and_repeat_exactly() {
     let model = Model::load(&data("tiny.json")).expect("tiny model");
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 4).expect("supported");
-    let inputs = inputs(&model, 4);
+    let inputs = random_chunk_inputs(&model.manifest.architecture, 4, 100);
     let together = generator.run(&inputs).expect("runs");
     let alone = generator.run(&inputs[2..3]).expect("runs");
     assert_eq!(
@@ -194,7 +178,7 @@ fn submit_and_decode_give_what_run_gives() {
     let model = Model::load(&data("tiny.json")).expect("tiny model");
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 3).expect("supported");
-    let inputs = inputs(&model, 3);
+    let inputs = random_chunk_inputs(&model.manifest.architecture, 3, 100);
     let want = generator.run(&inputs).expect("runs");
     let bytes = generator.submit(&inputs).expect("submits");
     let buffer = generator.readback_buffer().clone();
@@ -217,10 +201,10 @@ fn bad_input_is_an_error() {
     let model = Model::load(&data("tiny.json")).expect("tiny model");
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 2).expect("supported");
-    let mut bad = inputs(&model, 1);
+    let mut bad = random_chunk_inputs(&model.manifest.architecture, 1, 100);
     bad[0].z.pop();
     assert!(generator.run(&bad).is_err());
-    let mut nan = inputs(&model, 1);
+    let mut nan = random_chunk_inputs(&model.manifest.architecture, 1, 100);
     nan[0].audio[5] = f32::NAN;
     assert!(generator.run(&nan).is_err());
 }

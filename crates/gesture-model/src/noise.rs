@@ -40,6 +40,27 @@ pub fn chunk_noise(seed: u64, chunk: u64, dim: usize) -> Vec<f32> {
     out
 }
 
+/// `count` chunk inputs drawn from `chunk_noise` with `salt` (audio, noise and seed poses, the
+/// seed poses zero after the seed frames as the model expects): inputs of the right shape for
+/// tests and benchmarks of the generators.
+pub fn random_chunk_inputs(
+    arch: &crate::manifest::Architecture,
+    count: usize,
+    salt: u64,
+) -> Vec<crate::ChunkInput> {
+    (0..count as u64)
+        .map(|k| {
+            let mut seed = chunk_noise(salt + 3, k, arch.chunk_frames * arch.pose_dim);
+            seed[arch.seed_frames * arch.pose_dim..].fill(0.0);
+            crate::ChunkInput {
+                audio: chunk_noise(salt + 1, k, arch.chunk_frames * arch.audio_dim),
+                z: chunk_noise(salt + 2, k, arch.noise_dim),
+                seed,
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

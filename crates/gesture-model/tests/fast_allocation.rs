@@ -4,8 +4,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use gesture_model::noise::chunk_noise;
-use gesture_model::{ChunkInput, FastGenerator, Model};
+use gesture_model::noise::random_chunk_inputs;
+use gesture_model::{FastGenerator, Model};
 
 struct Counting;
 
@@ -38,17 +38,7 @@ static GLOBAL: Counting = Counting;
 fn generate_into_does_not_allocate() {
     let model = Model::bundled().expect("bundled model loads");
     let a = model.manifest.architecture;
-    let inputs: Vec<ChunkInput> = (0..5u64)
-        .map(|k| {
-            let mut seed = chunk_noise(3, k, a.chunk_frames * a.pose_dim);
-            seed[a.seed_frames * a.pose_dim..].fill(0.0);
-            ChunkInput {
-                audio: chunk_noise(1, k, a.chunk_frames * a.audio_dim),
-                z: chunk_noise(2, k, a.noise_dim),
-                seed,
-            }
-        })
-        .collect();
+    let inputs = random_chunk_inputs(&a, 5, 0);
     // A batch of 2 runs the 5 chunks in three slices, the last one partial.
     let mut fast = FastGenerator::new(&model.weights, 2).expect("fast generator");
     let mut out = vec![0.0; inputs.len() * fast.output_len()];

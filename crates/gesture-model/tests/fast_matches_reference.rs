@@ -5,10 +5,8 @@ use std::path::PathBuf;
 
 use gesture_model::fast::simd::Backend;
 use gesture_model::golden::Golden;
-use gesture_model::noise::chunk_noise;
-use gesture_model::{
-    ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, SequenceChunk,
-};
+use gesture_model::noise::{chunk_noise, random_chunk_inputs};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
 
 /// Largest allowed difference from the reference, in normalised units, per element.
 const REFERENCE_TOLERANCE: f32 = 1e-5;
@@ -40,21 +38,6 @@ fn backends() -> Vec<Backend> {
     out
 }
 
-fn random_inputs(model: &Model, count: usize, salt: u64) -> Vec<ChunkInput> {
-    let a = model.manifest.architecture;
-    (0..count as u64)
-        .map(|k| {
-            let mut seed = chunk_noise(salt + 3, k, a.chunk_frames * a.pose_dim);
-            seed[a.seed_frames * a.pose_dim..].fill(0.0);
-            ChunkInput {
-                audio: chunk_noise(salt + 1, k, a.chunk_frames * a.audio_dim),
-                z: chunk_noise(salt + 2, k, a.noise_dim),
-                seed,
-            }
-        })
-        .collect()
-}
-
 fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
     assert_eq!(a.len(), b.len());
     a.iter()
@@ -72,7 +55,8 @@ fn fast_matches_reference_on_random_batches() {
         let mut reference = CpuGenerator::new(model.weights.clone());
         for backend in backends() {
             for batch in [1, 3, 16] {
-                let inputs = random_inputs(&model, batch, 10 * batch as u64);
+                let inputs =
+                    random_chunk_inputs(&model.manifest.architecture, batch, 10 * batch as u64);
                 let want = reference.generate(&inputs).expect("valid inputs");
                 // A smaller internal batch than the request exercises the slicing too.
                 for max_batch in [batch, 2] {
@@ -142,7 +126,7 @@ fn fast_matches_reference_on_the_golden_inputs() {
 fn fast_matches_reference_over_a_70_chunk_sequence() {
     let model = Model::bundled().expect("bundled model loads");
     let a = model.manifest.architecture;
-    let chunks: Vec<SequenceChunk> = random_inputs(&model, 70, 100)
+    let chunks: Vec<SequenceChunk> = random_chunk_inputs(&model.manifest.architecture, 70, 100)
         .into_iter()
         .map(|i| SequenceChunk {
             audio: i.audio,
@@ -174,7 +158,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
 fn fast_generator_rejects_bad_input_like_the_reference() {
     let model = Model::bundled().expect("bundled model loads");
     let mut fast = FastGenerator::new(&model.weights, 4).expect("fast generator");
-    let good = random_inputs(&model, 2, 0);
+    let good = random_chunk_inputs(&model.manifest.architecture, 2, 0);
     let mut nan = good.clone();
     nan[1].audio[5] = f32::NAN;
     let err = fast.generate(&nan).expect_err("NaN is refused");
@@ -200,7 +184,7 @@ fn fast_generator_rejects_bad_input_like_the_reference() {
 fn fast_check_detects_a_perturbed_weight() {
     // Guards the comparison: a changed recurrent weight in the reference must show.
     let model = Model::bundled().expect("bundled model loads");
-    let inputs = random_inputs(&model, 1, 5);
+    let inputs = random_chunk_inputs(&model.manifest.architecture, 1, 5);
     let mut weights = model.weights.clone();
     weights.gru2.reverse.w_hh[5] += 0.05;
     let want = CpuGenerator::new(weights).generate(&inputs).expect("valid");

@@ -19,7 +19,7 @@ use gesture_gpu::{
     headless_device, GpuGenerator, DISPATCHES_PER_BATCH, SEQUENCE_DISPATCHES_PER_CHUNK,
     SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
 };
-use gesture_model::noise::chunk_noise;
+use gesture_model::noise::random_chunk_inputs;
 use gesture_model::synth::{chunk_count, synthesize, Smoothing};
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, ModelError};
 use serde_json::{json, Map, Value};
@@ -120,21 +120,6 @@ fn median_s(repeats: usize, f: impl FnMut() -> Result<()>) -> Result<f64> {
     Ok(timed_s(repeats, f)?.median)
 }
 
-fn inputs(model: &Model, count: usize) -> Vec<ChunkInput> {
-    let a = model.manifest.architecture;
-    (0..count as u64)
-        .map(|k| {
-            let mut seed = chunk_noise(3, k, a.chunk_frames * a.pose_dim);
-            seed[a.seed_frames * a.pose_dim..].fill(0.0);
-            ChunkInput {
-                audio: chunk_noise(1, k, a.chunk_frames * a.audio_dim),
-                z: chunk_noise(2, k, a.noise_dim),
-                seed,
-            }
-        })
-        .collect()
-}
-
 /// Prints a line of the human-readable report: on standard output, or on standard error when
 /// standard output carries the JSON object.
 macro_rules! say {
@@ -180,14 +165,14 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(BUNDLED_MANIFEST));
     let batch = args.batch;
-    let one = inputs(&model, 1);
+    let one = random_chunk_inputs(&model.manifest.architecture, 1, 0);
     if let Some(n) = args.profile_stage {
         if !(args.profile_s.is_finite() && args.profile_s > 0.0) {
             bail!("--profile-s must be a positive number of seconds");
         }
         return profile_stage(&model, &one, usize::from(n) - 1, args.profile_s);
     }
-    let many = inputs(&model, batch);
+    let many = random_chunk_inputs(&model.manifest.architecture, batch, 0);
     let js = args.json;
     let mut figures = Map::new();
     figures.insert("batch".into(), json!(batch));

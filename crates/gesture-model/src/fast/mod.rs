@@ -401,10 +401,7 @@ impl Kernel for Forward<'_> {
             );
         }
         recurrence(simd, a, &w.gru1, s, chunks);
-        for c in 0..chunks {
-            let block = &mut s.hidden[c * frames * h..(c + 1) * frames * h];
-            layer_norm(simd, block, &w.norm1.gamma, &w.norm1.beta);
-        }
+        norm_chunks(simd, &w.norm1, &mut s.hidden[..rows * h], frames * h);
 
         // GRU-2.
         gemm(
@@ -416,10 +413,7 @@ impl Kernel for Forward<'_> {
             Epilogue::Bias,
         );
         recurrence(simd, a, &w.gru2, s, chunks);
-        for c in 0..chunks {
-            let block = &mut s.hidden[c * frames * h..(c + 1) * frames * h];
-            layer_norm(simd, block, &w.norm2.gamma, &w.norm2.beta);
-        }
+        norm_chunks(simd, &w.norm2, &mut s.hidden[..rows * h], frames * h);
 
         // Output MLP.
         gemm(
@@ -438,6 +432,14 @@ impl Kernel for Forward<'_> {
             a.pose_dim,
             Epilogue::Bias,
         );
+    }
+}
+
+/// LayerNorm over each chunk's `(frames, hidden)` block of `hidden`, `block` values each.
+#[inline(always)]
+fn norm_chunks<S: Simd>(simd: S, norm: &LayerNorm, hidden: &mut [f32], block: usize) {
+    for chunk in hidden.chunks_exact_mut(block) {
+        layer_norm(simd, chunk, &norm.gamma, &norm.beta);
     }
 }
 

@@ -147,17 +147,21 @@ impl ChunkedSynthesis {
                 self.audio[src * f..(src + 1) * f].iter().copied()
             })
             .collect();
-        Some(
-            self.seeds
-                .iter()
-                .zip(&self.seed_poses)
-                .map(|(&seed, poses)| ChunkInput {
-                    audio: window.clone(),
-                    z: chunk_noise(seed, k as u64, self.noise_dim),
-                    seed: poses.clone(),
-                })
-                .collect(),
-        )
+        Some(self.chunk_inputs(k, &window))
+    }
+
+    /// Chunk `k`'s inputs for every take: the same audio `window`, each take's noise and seed
+    /// poses.
+    fn chunk_inputs(&self, k: usize, window: &[f32]) -> Vec<ChunkInput> {
+        self.seeds
+            .iter()
+            .zip(&self.seed_poses)
+            .map(|(&seed, poses)| ChunkInput {
+                audio: window.to_vec(),
+                z: chunk_noise(seed, k as u64, self.noise_dim),
+                seed: poses.clone(),
+            })
+            .collect()
     }
 
     /// The inputs of the next chunk as far as it is heard, for live input: its features up to
@@ -180,17 +184,7 @@ impl ChunkedSynthesis {
                 (0..f).map(move |d| if heard { self.audio[src * f + d] } else { 0.0 })
             })
             .collect();
-        Some(
-            self.seeds
-                .iter()
-                .zip(&self.seed_poses)
-                .map(|(&seed, poses)| ChunkInput {
-                    audio: window.clone(),
-                    z: chunk_noise(seed, k as u64, self.noise_dim),
-                    seed: poses.clone(),
-                })
-                .collect(),
-        )
+        Some(self.chunk_inputs(k, &window))
     }
 
     /// De-normalised motion of take `take`, frames `from .. to`, where the frames past
@@ -297,17 +291,8 @@ impl ChunkedSynthesis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::{synthesize, Smoothing};
+    use crate::synth::{synthesize, test_features as features, Smoothing};
     use crate::{ChunkGenerator, CpuGenerator, Model};
-
-    fn features(frames: usize) -> Vec<[f32; 3]> {
-        (0..frames)
-            .map(|i| {
-                let t = i as f32 * 0.05;
-                [-30.0 + 10.0 * (t * 3.0).sin(), 50.0 + 4.0 * t.cos(), 0.5]
-            })
-            .collect()
-    }
 
     fn drive(s: &mut ChunkedSynthesis, generator: &mut CpuGenerator) {
         while let Some(inputs) = s.next_inputs() {

@@ -208,17 +208,8 @@ impl LiveSynthesis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::{synthesize, Smoothing};
+    use crate::synth::{synthesize, test_features as features, Smoothing};
     use crate::{FastGenerator, Model};
-
-    fn features(frames: usize) -> Vec<[f32; 3]> {
-        (0..frames)
-            .map(|i| {
-                let t = i as f32 * 0.05;
-                [-30.0 + 10.0 * (t * 3.0).sin(), 50.0 + 4.0 * t.cos(), 0.5]
-            })
-            .collect()
-    }
 
     #[test]
     fn shown_frames_trail_the_audio_by_the_lookahead_and_stay_near_the_file_path() {

@@ -20,6 +20,17 @@ pub mod live;
 pub use chunked::ChunkedSynthesis;
 pub use live::LiveSynthesis;
 
+/// Smooth, speech-like prosody frames for the synthesis tests.
+#[cfg(test)]
+pub(crate) fn test_features(frames: usize) -> Vec<[f32; 3]> {
+    (0..frames)
+        .map(|i| {
+            let t = i as f32 * 0.05;
+            [-30.0 + 10.0 * (t * 3.0).sin(), 50.0 + 4.0 * t.cos(), 0.5]
+        })
+        .collect()
+}
+
 use glam::{Quat, Vec3};
 
 use crate::error::ModelError;
