@@ -9,6 +9,7 @@
 //!   and `gesticulate bench generator --wasm` times [`time_fast_generator`].
 
 use gesture_model::fast::simd::Backend;
+use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
@@ -37,20 +38,6 @@ pub fn extract_model_frames(samples: &[f32], sample_rate_hz: u32) -> Result<u32,
     Ok(frames.len() as u32)
 }
 
-fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
-        .fold(
-            if a.len() == b.len() {
-                0.0
-            } else {
-                f32::INFINITY
-            },
-            f32::max,
-        )
-}
-
 /// The fast generator against the reference in this wasm build, on the bundled model: the
 /// golden inputs, random batches of 1, 3 and 16 chunks and a 70-chunk sequence. Returns a JSON
 /// object with the backend's name and the largest difference of each case (normalised units).
@@ -64,14 +51,14 @@ pub fn fast_generator_check() -> Result<String, JsError> {
     ))?;
     let mut fast = FastGenerator::new(&model.weights, 16)?;
     let mut cases = Vec::new();
-    let golden_diff = max_abs_diff(
+    let golden_diff = max_abs_difference(
         &fast.generate(&golden.inputs)?,
         &reference.generate(&golden.inputs)?,
     );
     cases.push(format!("\"golden\": {golden_diff}"));
     for batch in [1, 3, 16] {
         let inputs = random_chunk_inputs(&model.manifest.architecture, batch, 10 * batch as u64);
-        let diff = max_abs_diff(&fast.generate(&inputs)?, &reference.generate(&inputs)?);
+        let diff = max_abs_difference(&fast.generate(&inputs)?, &reference.generate(&inputs)?);
         cases.push(format!("\"batch_{batch}\": {diff}"));
     }
     let chunks: Vec<SequenceChunk> = random_chunk_inputs(&model.manifest.architecture, 70, 100)
@@ -83,7 +70,7 @@ pub fn fast_generator_check() -> Result<String, JsError> {
         .collect();
     let mut first_seed = chunk_noise(7, 0, a.chunk_frames * a.pose_dim);
     first_seed[a.seed_frames * a.pose_dim..].fill(0.0);
-    let diff = max_abs_diff(
+    let diff = max_abs_difference(
         &fast.generate_sequence(&first_seed, &chunks, a.seed_frames)?,
         &reference.generate_sequence(&first_seed, &chunks, a.seed_frames)?,
     );

@@ -10,6 +10,7 @@ use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{
     headless_device, headless_device_with, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS,
 };
+use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
 use gesture_model::{ChunkGenerator, CpuGenerator, Model, SequenceChunk};
@@ -51,17 +52,6 @@ fn golden(name: &str) -> Golden {
     Golden::from_bytes(&bytes).expect("golden parses")
 }
 
-fn max_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| {
-            assert_eq!(x.len(), y.len());
-            x.iter().zip(y).map(|(p, q)| (p - q).abs())
-        })
-        .fold(0.0, f32::max)
-}
-
 fn check_against_reference(model: &Model, batch: usize, max_batch: usize) {
     let Some(gpu) = device() else { return };
     check_on(&gpu, model, batch, max_batch);
@@ -78,7 +68,7 @@ fn check_on(gpu: &HeadlessDevice, model: &Model, batch: usize, max_batch: usize)
         .map(|i| cpu.forward(i).expect("valid"))
         .collect();
     let got = generator.run(&inputs).expect("runs");
-    let diff = max_diff(&got, &want);
+    let diff = max_abs_difference(&got, &want);
     // The bundled model is f16 and travels packed; the tiny one is f32.
     let packed = model.manifest.dtype == "f16";
     let format = generator.weight_format();
@@ -150,7 +140,7 @@ fn bundled_matches_pytorch_golden() {
         let mut generator =
             GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 8).expect("supported");
         let got = generator.run(&golden.inputs).expect("runs");
-        let diff = max_diff(&got, &golden.outputs);
+        let diff = max_abs_difference(&got, &golden.outputs);
         eprintln!("max |GPU - PyTorch| = {diff:e}");
         assert!(diff <= GPU_TOLERANCE, "GPU differs from PyTorch by {diff}");
     }
@@ -237,7 +227,7 @@ fn check_sequence_against_reference(model: &Model, count: usize, seeded: bool) {
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 1).expect("supported");
     let got = generator.run_sequence(&first_seed, &chunks).expect("runs");
-    let diff = max_diff(&got, &want);
+    let diff = max_abs_difference(&got, &want);
     eprintln!("sequence of {count} (seeded {seeded}): max |GPU - CPU| = {diff:e}");
     assert!(
         diff <= GPU_TOLERANCE,

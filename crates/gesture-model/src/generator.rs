@@ -81,6 +81,20 @@ pub fn next_seed(out: &[f32], seed: &mut [f32], seed_frames: usize) {
     seed[..out.len() - start].copy_from_slice(&out[start..]);
 }
 
+/// The largest elementwise difference between two generators' outputs for the same inputs
+/// (normalised units); infinite when their shapes differ, so a comparison never passes by
+/// comparing less.
+pub fn max_abs_difference(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+    if a.len() != b.len() || a.iter().zip(b).any(|(x, y)| x.len() != y.len()) {
+        return f32::INFINITY;
+    }
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f32::max)
+}
+
 fn leaky(x: f32) -> f32 {
     if x >= 0.0 {
         x

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use gesture_model::fast::simd::Backend;
+use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
@@ -38,17 +39,6 @@ fn backends() -> Vec<Backend> {
     out
 }
 
-fn max_abs_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| {
-            assert_eq!(x.len(), y.len());
-            x.iter().zip(y).map(|(p, q)| (p - q).abs())
-        })
-        .fold(0.0, f32::max)
-}
-
 #[test]
 fn fast_matches_reference_on_random_batches() {
     for (name, model) in models() {
@@ -63,7 +53,7 @@ fn fast_matches_reference_on_random_batches() {
                     let mut fast = FastGenerator::with_backend(&model.weights, max_batch, backend)
                         .expect("backend available");
                     let got = fast.generate(&inputs).expect("valid inputs");
-                    let diff = max_abs_diff(&got, &want);
+                    let diff = max_abs_difference(&got, &want);
                     eprintln!(
                         "{name} {} B={batch} max_batch={max_batch}: {diff:e}",
                         backend.name()
@@ -102,8 +92,8 @@ fn fast_matches_reference_on_the_golden_inputs() {
             let got = fast
                 .generate(&golden.inputs)
                 .expect("golden inputs are valid");
-            let diff = max_abs_diff(&got, &want);
-            let torch = max_abs_diff(&got, &golden.outputs);
+            let diff = max_abs_difference(&got, &want);
+            let torch = max_abs_difference(&got, &golden.outputs);
             eprintln!(
                 "{name} golden on {}: {diff:e} from the reference, {torch:e} from PyTorch",
                 backend.name()
@@ -144,7 +134,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
         let got = fast
             .generate_sequence(&first_seed, &chunks, a.seed_frames)
             .expect("valid sequence");
-        let diff = max_abs_diff(&got, &want);
+        let diff = max_abs_difference(&got, &want);
         eprintln!("70-chunk sequence on {}: {diff:e}", backend.name());
         assert!(
             diff <= REFERENCE_TOLERANCE,
@@ -177,7 +167,7 @@ fn fast_generator_rejects_bad_input_like_the_reference() {
         .generate(&good)
         .expect("valid");
     let got = fast.generate(&good).expect("valid");
-    assert!(max_abs_diff(&got, &want) <= REFERENCE_TOLERANCE);
+    assert!(max_abs_difference(&got, &want) <= REFERENCE_TOLERANCE);
 }
 
 #[test]
@@ -192,5 +182,5 @@ fn fast_check_detects_a_perturbed_weight() {
         .expect("fast generator")
         .generate(&inputs)
         .expect("valid");
-    assert!(max_abs_diff(&got, &want) > REFERENCE_TOLERANCE);
+    assert!(max_abs_difference(&got, &want) > REFERENCE_TOLERANCE);
 }
