@@ -87,6 +87,13 @@ async function benchPath(name, webgpu) {
     const live = await status(page);
     const mean = latencies.reduce((a, b) => a + b, 0) / Math.max(1, latencies.length);
     console.log(`[${name}] mic: generator ${live.last_generator_ms.toFixed(1)} ms per chunk, voice-to-motion latency ${mean.toFixed(2)} s (mean of ${latencies.length} samples, ${Math.min(...latencies).toFixed(2)}..${Math.max(...latencies).toFixed(2)}), ${live.fps.toFixed(1)} fps, p95 ${live.frame_ms_p95?.toFixed(1)} ms`);
+    // Speech onsets (0.5 s unvoiced, then voiced) as the page showed them, on the audio clock
+    // with the smoother's delay: the fake mic loops the file, three onsets per 8.4 s pass.
+    const on = await waitForStatus(page, (st) => st.live && st.live.onsets.length >= 6, 40_000, 'six speech onsets').catch(() => status(page));
+    const onsets = on.live ? on.live.onsets.map((o) => o.latency_s).sort((a, b) => a - b) : [];
+    const q = (v, p) => (v.length ? v[Math.round((v.length - 1) * p)].toFixed(3) : '-');
+    const blends = on.live ? on.live.onsets.map((o) => o.blend_latency_s).filter((v) => v !== null).sort((a, b) => a - b) : [];
+    console.log(`[${name}] mic onset to motion (${on.generator} generator, H=${on.live?.every_frames}): p50 ${q(onsets, 0.5)} s, p90 ${q(onsets, 0.9)} s over ${onsets.length} onsets; blend past half p50 ${q(blends, 0.5)} s; target delay ${on.live?.target_delay_s?.toFixed(3)} s, ${on.live?.late_frames} late frames, backlog ${on.live?.backlog_s?.toFixed(3)} s`);
   } finally {
     await browser.close();
     await server.close();

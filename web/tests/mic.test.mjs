@@ -1,6 +1,9 @@
-// The microphone path with Chromium's fake microphone playing real speech: within 5 s of
-// starting, chunks are generated and the pose changes between samples; a new seed applies to
-// the next chunk without restarting the microphone.
+// The microphone path with Chromium's fake microphone playing real speech (it loops the file,
+// which has pauses, from an arbitrary offset): within 5 s of starting, chunks are generated
+// and the pose changes between samples; a new seed applies to the next chunk without
+// restarting the microphone; speech onsets come on screen within 0.5 s (p50, on the audio
+// clock, the smoother's delay included) on the page's default generator, and the worker keeps
+// up with real time.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import {
@@ -43,6 +46,20 @@ test('mic: speech drives chunks and motion', { skip: (!hasDist() && 'web/dist mi
     assert.equal(s.mic, 'on', 'the microphone was not restarted');
     s = await waitForStatus(page, (st) => st.live_chunk_seed === 4242, 6_000, 'a live chunk with the new seed');
     console.log(`# seed change applied to live chunk ${s.chunks_generated} without restarting the mic`);
+
+    // Onset to motion: the page notes each onset frame (0.5 s unvoiced, then voiced) when it
+    // comes on screen, on the audio clock. reading_short.wav has three onsets in 8.4 s.
+    const backlog0 = (await status(page)).live.backlog_s;
+    s = await waitForStatus(page, (st) => st.live.onsets.length >= 5, 30_000, 'five speech onsets on screen');
+    const sorted = (key) => s.live.onsets.map((o) => o[key]).filter((v) => v !== null).sort((a, b) => a - b);
+    const pct = (v, q) => v[Math.round((v.length - 1) * q)];
+    const fmt = (v) => (v.length ? `p50 ${pct(v, 0.5).toFixed(3)} s, p90 ${pct(v, 0.9).toFixed(3)} s` : '-');
+    const lat = sorted('latency_s');
+    console.log(`# onset to motion over ${lat.length} onsets (${s.generator}, H=${s.live.every_frames}): ${fmt(lat)}; worker ready ${fmt(sorted('ready_latency_s'))}; drawn ${fmt(sorted('drawn_latency_s'))} at ${s.fps.toFixed(1)} fps; blend past half ${fmt(sorted('blend_latency_s'))}; target delay ${s.live.target_delay_s.toFixed(3)} s, ${s.live.late_frames} late, backlog ${backlog0.toFixed(3)} -> ${s.live.backlog_s.toFixed(3)} s`);
+    assert.ok(pct(lat, 0.5) <= 0.5, `onset-to-motion p50 ${pct(lat, 0.5)} s`);
+    assert.ok(lat[0] > 0.2, `latency counts the structural delay: ${lat[0]} s`);
+    assert.ok(s.live.backlog_s < 0.5, `the worker keeps up: ${s.live.backlog_s} s of audio waiting`);
+    assert.ok(s.live.features_at_play && s.live.play_audio_s <= s.live.ctx_time_s, 'features and audio time at the play position');
     await page.evaluate(() => window.gesticulate.stopMic());
     s = await status(page);
     assert.equal(s.mic, 'off');

@@ -20,7 +20,8 @@ use super::actions;
 use super::clock::now_ms;
 use super::protocol::ToWorker;
 use super::scene::Scene;
-use super::state::{GeneratorKind, Shared, LIVE_PLOT_FRAMES};
+use super::state::{GeneratorKind, Live, Shared, LIVE_PLOT_FRAMES};
+use crate::live_pacing::{smoother_delay_s, speaking_at};
 /// Live motion kept (for display and the BVH export): 60 s.
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
 /// Frames of frame-time history for the fps readout.
@@ -29,8 +30,27 @@ const FRAME_HISTORY: usize = 120;
 const MAX_UI_SEED: u64 = 9999;
 /// Width of the control panel, CSS pixels.
 const PANEL_WIDTH: f32 = 330.0;
-/// Below this mean power (dB) with hardly any voicing, live input counts as silence.
-const SILENCE_POWER_DB: f32 = -50.0;
+/// How fast the blend eases into live motion at speech (per second: half way in ~90 ms) and
+/// back to idle in silence (~350 ms).
+const BLEND_IN_PER_S: f32 = 8.0;
+const BLEND_OUT_PER_S: f32 = 2.0;
+
+/// Notes, for the speech onsets not drawn yet, when the frame on screen (`shown`, voice to
+/// motion `latency_s` now) first reached them, and when the blend into live motion passed one
+/// half after each.
+fn record_onsets(live: &mut Live, shown: usize, latency_s: f64, weight: f32) {
+    let fps = f64::from(MOTION_FPS);
+    let play = live.play_frame;
+    for o in live.onsets.iter_mut().filter(|o| o.frame <= shown) {
+        let now = latency_s + (play - o.frame as f64) / fps;
+        if o.drawn_latency_s.is_none() {
+            o.drawn_latency_s = Some(now);
+        }
+        if o.blend_latency_s.is_none() && weight >= 0.5 {
+            o.blend_latency_s = Some(now);
+        }
+    }
+}
 
 pub struct App {
     shared: Shared,
@@ -166,33 +186,41 @@ impl App {
         let ctx_time = s.audio_ctx.as_ref().map(|c| c.current_time());
         if let Some(live) = s.live.as_mut() {
             let available = live.motion_start + live.motion.len();
+            let (Some(ctx_s), Some(started_s)) = (ctx_time, live.started_ctx_s) else {
+                return idle;
+            };
             if available == 0 {
                 return idle;
             }
-            let last = (available - 1) as f64;
-            live.play_frame = (live.play_frame + dt_s * f64::from(MOTION_FPS)).min(last);
-            // Fell far behind (a stalled tab): jump to a chunk before the newest frame.
-            if last - live.play_frame > 60.0 {
-                live.play_frame = last - 30.0;
-            }
-            live.play_frame = live.play_frame.max(live.motion_start as f64);
+            // The frame for `now - delay` on the audio clock (the delay grows when frames
+            // come late), blended between the two frames around it.
+            live.play_frame = live
+                .schedule
+                .frame_at(ctx_s - started_s, dt_s, available)
+                .max(live.motion_start as f64);
             let i = live.play_frame - live.motion_start as f64;
             let frames = live.motion.make_contiguous();
             let model = pose::sample(frames, 1.0, i as f32);
-            let recent: Vec<[f32; 3]> = live.features.iter().rev().take(10).copied().collect();
-            let n = recent.len().max(1) as f32;
-            let voiced = recent.iter().map(|f| f[2]).sum::<f32>() / n;
-            let power = recent.iter().map(|f| f[0]).sum::<f32>() / n;
-            let speaking = voiced > 0.05 || power > SILENCE_POWER_DB;
-            let target = if speaking { 1.0 } else { 0.0 };
-            let rate = (dt_s as f32 * 2.0).min(1.0);
-            self.live_weight += (target - self.live_weight) * rate;
+            // The blend follows the frame on screen, not the newest features (which are
+            // ahead of it by the whole delay).
+            let shown = live.play_frame.floor() as usize;
+            let speaking = speaking_at(&live.features, live.features_start, shown);
+            let (target, rate) = if speaking {
+                (1.0, BLEND_IN_PER_S)
+            } else {
+                (0.0, BLEND_OUT_PER_S)
+            };
+            self.live_weight += (target - self.live_weight) * (dt_s as f32 * rate).min(1.0);
             while live.motion.len() > LIVE_KEEP_FRAMES {
                 live.motion.pop_front();
                 live.motion_start += 1;
             }
-            let latency = ctx_time.map(|t| (t - live.started_ctx_s) - live.play_frame / 20.0);
-            s.latency_s = latency;
+            // Voice to motion: the audio time of the frame on screen, plus the smoother's
+            // delay in the gestures' band.
+            let fps = f64::from(MOTION_FPS);
+            let latency = ctx_s - started_s - live.play_frame / fps + smoother_delay_s();
+            record_onsets(live, shown, latency, self.live_weight);
+            s.latency_s = Some(latency);
             return blend(&idle, &model, self.live_weight);
         }
         let t = s.player.as_mut().map(|p| p.position_s());

@@ -16,7 +16,12 @@ use wasm_bindgen::JsCast;
 use super::audio::js_message;
 use super::clock::now_ms;
 use super::protocol::{FromWorker, ToWorker};
-use super::state::{GeneratorKind, Shared, State, LIVE_CHUNK_MARKS, LIVE_PLOT_FRAMES};
+use super::state::{
+    GeneratorKind, Live, LiveOnset, Shared, State, LIVE_CHUNK_MARKS, LIVE_ONSETS_KEPT,
+    LIVE_PLOT_FRAMES,
+};
+use crate::live_pacing::{is_onset, smoother_delay_s};
+use gesture_model::MOTION_FPS;
 
 /// The running worker and its message handlers.
 pub struct GenWorker {
@@ -132,6 +137,31 @@ impl Busiest {
     }
 }
 
+/// Notes the speech onsets among live motion frames `frames`, which the worker could show
+/// once it had heard the audio up to `heard_s` (audio clock).
+fn note_onsets(l: &mut Live, frames: std::ops::Range<usize>, heard_s: f64) {
+    let Some(started_s) = l.started_ctx_s else {
+        return;
+    };
+    let smoother = smoother_delay_s();
+    for frame in frames {
+        if !is_onset(&l.features, l.features_start, frame) {
+            continue;
+        }
+        let ready = heard_s - started_s - frame as f64 / f64::from(MOTION_FPS);
+        l.onsets.push_back(LiveOnset {
+            frame,
+            ready_latency_s: ready + smoother,
+            latency_s: ready.max(l.schedule.delay_s()) + smoother,
+            drawn_latency_s: None,
+            blend_latency_s: None,
+        });
+        while l.onsets.len() > LIVE_ONSETS_KEPT {
+            l.onsets.pop_front();
+        }
+    }
+}
+
 /// Applies one reply of the worker to the page's state.
 fn apply(s: &mut State, message: FromWorker) {
     match message {
@@ -196,16 +226,38 @@ fn apply(s: &mut State, message: FromWorker) {
         }
         FromWorker::LivePoses {
             session,
+            first_frame,
             chunk_start,
             seed,
             poses,
+            runs,
             ms,
+            every_frames,
+            heard_s,
         } => {
-            s.chunks_generated += 1;
-            s.last_generator_ms = ms;
+            if runs > 0 {
+                s.last_generator_ms = ms;
+            }
             if let Some(l) = s.live.as_mut().filter(|l| l.session == session) {
-                l.motion.extend(poses);
-                l.chunk_starts.push_back(chunk_start);
+                l.runs += runs;
+                if l.every_frames != every_frames {
+                    l.every_frames = every_frames;
+                    l.schedule.set_every_frames(every_frames);
+                }
+                // Frames come in order, each once; a gap would mean a lost message.
+                let next = l.motion_start + l.motion.len();
+                if first_frame == next {
+                    note_onsets(l, first_frame..first_frame + poses.len(), heard_s);
+                    l.motion.extend(poses);
+                } else {
+                    s.error = Some(format!(
+                        "live motion frames out of order: {first_frame}, expected {next}"
+                    ));
+                    return;
+                }
+                if l.chunk_starts.back() != Some(&chunk_start) {
+                    l.chunk_starts.push_back(chunk_start);
+                }
                 l.last_chunk_seed = Some(seed);
                 while l.chunk_starts.len() > LIVE_CHUNK_MARKS {
                     l.chunk_starts.pop_front();

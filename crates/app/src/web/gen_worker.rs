@@ -5,15 +5,25 @@
 //! It owns the model (sent once at start), the generators (the CPU one from
 //! [`make_cpu_generator`], and the WGSL one on the worker's own WebGPU device where the page
 //! has WebGPU), the file take's prosody analysis and chunked synthesis (with the low-pass), and
-//! the live input's streaming extractor, chunked synthesis and causal smoother. It never
-//! starts eframe or touches the DOM.
+//! the live input's streaming extractor, [`LiveSynthesis`] (provisional chunks on the file
+//! path's grid, shown [`DEFAULT_LOOKAHEAD_FRAMES`] behind the newest audio) and causal
+//! smoother. It never starts eframe or touches the DOM.
 //!
 //! Messages ([`super::protocol`]) come in through [`gen_worker_message`] and land in the
-//! [`Inbox`]; one async loop ([`run`]) takes the file jobs first, then the live input, and
-//! posts the results back. One owner for the generators means no GPU buffer is ever used by
-//! two requests at once. A new file job (new seed or file) supersedes the running one between
-//! chunks, while the page goes on playing the previous motion until the new one arrives. Live
-//! input takes a new seed from its next chunk on.
+//! [`Inbox`]. Microphone blocks are analysed as each message arrives and their features go
+//! straight into the live synthesis; then the one async loop ([`run`]) is woken (it sleeps on
+//! a promise while there is nothing to do, it never polls). It takes the file jobs first,
+//! then the live runs [`LiveSynthesis::next_run`] asks for, and posts the results back. One
+//! owner for the generators means no GPU buffer is ever used by two requests at once. A new
+//! file job (new seed or file) supersedes the running one between chunks, while the page goes
+//! on playing the previous motion until the new one arrives. Live input takes a new seed from
+//! its next chunk on.
+//!
+//! The live hop H (a provisional run every H new model frames) is the smallest that keeps the
+//! runs within half of real time ([`every_frames_for`]): first from the generator's time at
+//! the start-up check, then from a running average of the live runs, so a slow generator
+//! makes H grow rather than the audio queue up. Every message is analysed on arrival and the
+//! synthesis only ever asks for one run of the newest chunk, so nothing piles up.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -23,11 +33,14 @@ use std::sync::Arc;
 use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
 use gesture_model::manifest::Manifest;
 use gesture_model::skeleton::POSE_DIM;
-use gesture_model::synth::ChunkedSynthesis;
+use gesture_model::synth::live::{LiveSynthesis, RunKind, DEFAULT_LOOKAHEAD_FRAMES};
+use gesture_model::synth::{ChunkedSynthesis, Pose};
 use gesture_model::weights::GeneratorWeights;
 use gesture_model::{ChunkGenerator, FastGenerator, Model, ModelError, MOTION_FPS};
 use prosody::{ProsodyConfig, StreamingModelExtractor};
 use wasm_bindgen::prelude::*;
+
+use crate::live_pacing::every_frames_for;
 
 use super::clock::{now_ms, sleep_ms};
 use super::gpu_generator::WebGpuGenerator;
@@ -35,6 +48,8 @@ use super::protocol::{FromWorker, ProbeReport, ToWorker};
 
 /// Generator batches the GPU buffers are sized for.
 const GPU_MAX_BATCH: usize = 4;
+/// Weight of the newest live run in the running average of the generator's time.
+const RUN_MS_SMOOTHING: f64 = 0.1;
 
 /// The CPU generator the worker runs (and checks the WGSL one against): the fast one, with
 /// simd128 kernels (the crate's docs say why the reference stays for tests only).
@@ -67,11 +82,60 @@ struct FileJob {
     features: Vec<[f32; 3]>,
 }
 
-/// The microphone session's samples not yet analysed.
+/// One microphone session's live analysis and synthesis.
 struct LiveInput {
     session: u64,
+    /// The worklet's end of the samples' channel and its handler.
+    port: web_sys::MessagePort,
+    _on_samples: Closure<dyn FnMut(web_sys::MessageEvent)>,
     sample_rate_hz: u32,
-    pending: Vec<f32>,
+    /// Audio-clock seconds of the end of the newest block analysed.
+    heard_s: f64,
+    extractor: StreamingModelExtractor,
+    synthesis: LiveSynthesis,
+    smoother: CausalSmoother<POSE_DIM>,
+    /// Frames posted to the page so far.
+    posted: usize,
+    /// Generator runs since the last poses were posted, and the newest one's ms.
+    runs: u64,
+    last_ms: f64,
+}
+
+impl LiveInput {
+    /// Posts the frames that became showable, if any.
+    fn post_shown(&mut self, hop_frames: usize) {
+        let fresh = self.synthesis.take_shown();
+        if fresh.is_empty() {
+            return;
+        }
+        let poses: Vec<Pose> = fresh.iter().map(|p| self.smoother.push(p)).collect();
+        let first_frame = self.posted;
+        self.posted += poses.len();
+        post(FromWorker::LivePoses {
+            session: self.session,
+            first_frame,
+            chunk_start: self.synthesis.chunked().chunks_done() * hop_frames,
+            seed: self
+                .synthesis
+                .chunked()
+                .seeds()
+                .first()
+                .copied()
+                .unwrap_or(0),
+            poses,
+            runs: std::mem::take(&mut self.runs),
+            ms: self.last_ms,
+            every_frames: self.synthesis.every_frames(),
+            heard_s: self.heard_s,
+        });
+    }
+}
+
+impl Drop for LiveInput {
+    fn drop(&mut self) {
+        self.port.set_onmessage(None);
+        self.port.close();
+    }
 }
 
 /// What the message handler leaves for the generation loop. Nobody holds a borrow across an
@@ -89,6 +153,28 @@ struct Inbox {
     /// Samples of the analyses whose pieces are still coming in, by request id.
     analyses: HashMap<u64, Vec<f32>>,
     live: Option<LiveInput>,
+    /// The model's manifest, once started (live sessions are set up with it).
+    manifest: Option<Manifest>,
+    /// The generator's ms per chunk: measured at start, then a running average of live runs.
+    chunk_ms: Option<f64>,
+    /// Resolves the generation loop's wait for work ([`wake`]).
+    waker: Option<js_sys::Function>,
+}
+
+/// Wakes the generation loop if it waits for work.
+fn wake(inbox: &Rc<RefCell<Inbox>>) {
+    let waker = inbox.borrow_mut().waker.take();
+    if let Some(resolve) = waker {
+        let _ = resolve.call0(&JsValue::UNDEFINED);
+    }
+}
+
+/// Resolves at the next [`wake`].
+async fn wait_for_work(inbox: &Rc<RefCell<Inbox>>) {
+    let promise = js_sys::Promise::new(&mut |resolve, _| {
+        inbox.borrow_mut().waker = Some(resolve);
+    });
+    let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
 }
 
 thread_local! {
@@ -159,6 +245,7 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
                 return;
             };
             i.started = true;
+            i.manifest = Some(model.manifest.clone());
             let inbox = inbox.clone();
             wasm_bindgen_futures::spawn_local(run(inbox, model, cpu, try_gpu, forced));
         }
@@ -180,45 +267,134 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
             seed,
             features,
         } => {
-            let mut i = inbox.borrow_mut();
-            i.file_generation = generation;
-            i.file_job = Some(FileJob {
-                generation,
-                seed,
-                features,
-            });
+            {
+                let mut i = inbox.borrow_mut();
+                i.file_generation = generation;
+                i.file_job = Some(FileJob {
+                    generation,
+                    seed,
+                    features,
+                });
+            }
+            wake(inbox);
         }
-        ToWorker::Seed { seed } => inbox.borrow_mut().seed = seed,
+        ToWorker::Seed { seed } => {
+            let mut i = inbox.borrow_mut();
+            i.seed = seed;
+            // A new seed applies from the next chunk on, without restarting the microphone.
+            if let Some(live) = i.live.as_mut() {
+                live.synthesis.reseed(seed);
+            }
+        }
         ToWorker::LiveStart {
             session,
             sample_rate_hz,
             seed,
-        } => {
-            let mut i = inbox.borrow_mut();
-            i.seed = seed;
-            i.live = Some(LiveInput {
-                session,
-                sample_rate_hz,
-                pending: Vec::new(),
-            });
-        }
-        ToWorker::LiveAudio { session, samples } => {
-            let mut i = inbox.borrow_mut();
-            if let Some(live) = i.live.as_mut().filter(|l| l.session == session) {
-                live.pending.extend(samples.to_vec());
-            }
-        }
+            port,
+        } => live_start(inbox, session, sample_rate_hz, seed, port),
         ToWorker::LiveStop => inbox.borrow_mut().live = None,
     }
 }
 
-/// The live input's analysis state (one microphone session).
-struct LiveRun {
+/// Sets up the analysis and synthesis of a new microphone session.
+fn live_start(
+    inbox: &Rc<RefCell<Inbox>>,
     session: u64,
-    extractor: StreamingModelExtractor,
-    synthesis: ChunkedSynthesis,
-    smoother: CausalSmoother<POSE_DIM>,
-    emitted: usize,
+    rate: u32,
+    seed: u64,
+    port: web_sys::MessagePort,
+) {
+    let mut i = inbox.borrow_mut();
+    i.seed = seed;
+    i.live = None;
+    let failed = |message: String| {
+        post(FromWorker::LiveFailed {
+            session,
+            message,
+            stop: true,
+        })
+    };
+    let Some(manifest) = i.manifest.as_ref() else {
+        failed("the generation worker has not started".to_string());
+        return;
+    };
+    let extractor = match StreamingModelExtractor::new(rate, &ProsodyConfig::default()) {
+        Ok(e) => e,
+        Err(e) => {
+            failed(format!("microphone audio at {rate} Hz: {e}"));
+            return;
+        }
+    };
+    let every = i.chunk_ms.map_or(1, every_frames_for);
+    // Each block from the worklet is analysed as it arrives; then the generation loop wakes.
+    let on_samples =
+        Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
+            let data = event.data();
+            let samples = js_sys::Reflect::get(&data, &"samples".into())
+                .ok()
+                .and_then(|v| v.dyn_into::<js_sys::Float32Array>().ok());
+            let frame = js_sys::Reflect::get(&data, &"frame".into())
+                .ok()
+                .and_then(|v| v.as_f64());
+            let (Some(samples), Some(frame)) = (samples, frame) else {
+                post(FromWorker::Error {
+                    message: "the microphone worklet sent a bad block".to_string(),
+                });
+                return;
+            };
+            INBOX.with(|inbox| {
+                live_audio(inbox, session, &samples.to_vec(), frame);
+                wake(inbox);
+            });
+        });
+    port.set_onmessage(Some(on_samples.as_ref().unchecked_ref()));
+    i.live = Some(LiveInput {
+        session,
+        port,
+        _on_samples: on_samples,
+        sample_rate_hz: rate,
+        heard_s: 0.0,
+        extractor,
+        synthesis: LiveSynthesis::new(manifest, seed, DEFAULT_LOOKAHEAD_FRAMES, every),
+        smoother: CausalSmoother::new(DEFAULT_CUTOFF_HZ, MOTION_FPS as f32),
+        posted: 0,
+        runs: 0,
+        last_ms: 0.0,
+    });
+}
+
+/// Analyses one microphone block (its first sample at audio-clock frame `frame`) as it
+/// arrives and hands its features to the synthesis.
+fn live_audio(inbox: &Rc<RefCell<Inbox>>, session: u64, samples: &[f32], frame: f64) {
+    let mut i = inbox.borrow_mut();
+    let Some(live) = i.live.as_mut().filter(|l| l.session == session) else {
+        return;
+    };
+    live.heard_s = (frame + samples.len() as f64) / f64::from(live.sample_rate_hz.max(1));
+    let failed = |message: String| {
+        post(FromWorker::LiveFailed {
+            session,
+            message,
+            stop: false,
+        })
+    };
+    let mut frames = Vec::new();
+    if let Err(e) = live
+        .extractor
+        .push(samples, &mut |f| frames.push(f.to_array()))
+    {
+        failed(format!("analysing the microphone: {e}"));
+    }
+    if frames.is_empty() {
+        return;
+    }
+    if let Err(e) = live.synthesis.push_features(&frames) {
+        failed(format!("microphone features: {e}"));
+    }
+    post(FromWorker::LiveFeatures {
+        session,
+        features: frames,
+    });
 }
 
 /// Probes the generators, reports the outcome, then runs forever: file jobs first, then live
@@ -248,16 +424,42 @@ async fn run(
     let mut generators = Generators { gpu, cpu };
     let mut report = self_check(&manifest, &mut generators, forced.as_deref()).await;
     report.notice = report.notice.or(notice);
+    // The live hop starts from the chosen generator's time on one chunk.
+    let chunk_ms = match (report.gpu, report.check_ms) {
+        (true, Some((gpu_ms, _))) => gpu_ms,
+        (false, Some((_, cpu_ms))) => cpu_ms,
+        (_, None) => time_cpu_chunk(&manifest, generators.cpu.as_mut()),
+    };
+    inbox.borrow_mut().chunk_ms = Some(chunk_ms);
     post(FromWorker::Probe(report));
 
-    let mut live: Option<LiveRun> = None;
     loop {
         let mut busy = file_step(&inbox, &manifest, &mut generators).await;
-        busy |= live_step(&inbox, &manifest, &mut generators, &mut live).await;
+        busy |= live_step(&inbox, &mut generators).await;
         if !busy {
-            sleep_ms(10).await;
+            wait_for_work(&inbox).await;
         }
     }
+}
+
+/// Milliseconds the CPU generator takes for one chunk (the faster of two runs after a
+/// warm-up).
+fn time_cpu_chunk(manifest: &Manifest, cpu: &mut dyn ChunkGenerator) -> f64 {
+    let features = vec![[-25.0, 55.0, 0.6]; manifest.architecture.chunk_frames];
+    let Some(inputs) = ChunkedSynthesis::for_file(manifest, &features, &[3])
+        .ok()
+        .and_then(|s| s.next_inputs())
+    else {
+        return 0.0;
+    };
+    let _ = cpu.generate(&inputs);
+    (0..2)
+        .map(|_| {
+            let t0 = now_ms();
+            let _ = cpu.generate(&inputs);
+            now_ms() - t0
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The WGSL generator on a WebGPU device of the worker's own (WebGPU works in dedicated
@@ -434,96 +636,53 @@ async fn file_step(
     true
 }
 
-/// Analyses new microphone samples and generates every chunk they complete.
-async fn live_step(
-    inbox: &Rc<RefCell<Inbox>>,
-    manifest: &Manifest,
-    generators: &mut Generators,
-    run: &mut Option<LiveRun>,
-) -> bool {
-    let (session, rate, pending, seed) = {
+/// Runs the generator once for the live synthesis if it asks for a run, and posts the frames
+/// that became showable. Returns whether it did anything.
+async fn live_step(inbox: &Rc<RefCell<Inbox>>, generators: &mut Generators) -> bool {
+    let (session, run, hop) = {
         let mut i = inbox.borrow_mut();
-        let seed = i.seed;
-        let Some(l) = i.live.as_mut() else {
-            *run = None;
+        let hop = i.manifest.as_ref().map_or(1, |m| m.chunk.hop_frames);
+        let Some(live) = i.live.as_mut() else {
             return false;
         };
-        (
-            l.session,
-            l.sample_rate_hz,
-            std::mem::take(&mut l.pending),
-            seed,
-        )
+        // Canonical frames may be final without a run.
+        live.post_shown(hop);
+        let Some(run) = live.synthesis.next_run() else {
+            return false;
+        };
+        (live.session, run, hop)
     };
-    let failed = |message: String, stop: bool| {
+    let t0 = now_ms();
+    let outputs = generators.run(&run.inputs).await;
+    let ms = now_ms() - t0;
+    // Audio that came during the run is already in the synthesis.
+    let mut i = inbox.borrow_mut();
+    let average = i.chunk_ms.map_or(ms, |a| a + RUN_MS_SMOOTHING * (ms - a));
+    i.chunk_ms = Some(average);
+    let Some(live) = i.live.as_mut().filter(|l| l.session == session) else {
+        return true; // the microphone stopped or restarted meanwhile
+    };
+    let accepted = outputs.and_then(|o| {
+        live.synthesis
+            .accept(run.kind, &o)
+            .map_err(|e| e.to_string())
+    });
+    if let Err(e) = accepted {
         post(FromWorker::LiveFailed {
             session,
-            message,
-            stop,
-        })
-    };
-    if run.as_ref().is_none_or(|r| r.session != session) {
-        let extractor = match StreamingModelExtractor::new(rate, &ProsodyConfig::default()) {
-            Ok(e) => e,
-            Err(e) => {
-                inbox.borrow_mut().live = None;
-                failed(format!("microphone audio at {rate} Hz: {e}"), true);
-                return false;
-            }
-        };
-        *run = Some(LiveRun {
-            session,
-            extractor,
-            synthesis: ChunkedSynthesis::new(manifest, &[seed]),
-            smoother: CausalSmoother::new(DEFAULT_CUTOFF_HZ, MOTION_FPS as f32),
-            emitted: 0,
+            message: format!("the generator failed: {e}"),
+            stop: false,
         });
-    }
-    let Some(r) = run.as_mut() else {
-        return false;
-    };
-    let mut frames = Vec::new();
-    if !pending.is_empty() {
-        if let Err(e) = r
-            .extractor
-            .push(&pending, &mut |f| frames.push(f.to_array()))
-        {
-            failed(format!("analysing the microphone: {e}"), false);
-        }
-    }
-    if !frames.is_empty() {
-        if let Err(e) = r.synthesis.push_features(&frames) {
-            failed(format!("microphone features: {e}"), false);
-        }
-        post(FromWorker::LiveFeatures {
-            session,
-            features: frames.clone(),
-        });
-    }
-    // A new seed applies from the next chunk on, without restarting the microphone.
-    if r.synthesis.seeds().first() != Some(&seed) {
-        r.synthesis.reseed(0, seed);
-    }
-    let Some(inputs) = r.synthesis.next_inputs() else {
-        return !frames.is_empty();
-    };
-    let chunk_start = r.synthesis.chunks_done() * manifest.chunk.hop_frames;
-    let t0 = now_ms();
-    let outputs = generators.run(&inputs).await;
-    let ms = now_ms() - t0;
-    if let Err(e) = outputs.and_then(|o| r.synthesis.accept(&o).map_err(|e| e.to_string())) {
-        failed(format!("the generator failed: {e}"), false);
         return true;
     }
-    let fresh = r.synthesis.motion(0, r.emitted, r.synthesis.final_frames());
-    r.emitted += fresh.len();
-    let poses = fresh.iter().map(|pose| r.smoother.push(pose)).collect();
-    post(FromWorker::LivePoses {
-        session,
-        chunk_start,
-        seed,
-        poses,
-        ms,
-    });
+    live.runs += 1;
+    live.last_ms = ms;
+    // The smallest hop whose runs stay within the budget at the generator's speed now.
+    live.synthesis.set_every_frames(every_frames_for(average));
+    if run.kind == RunKind::Canonical {
+        // Canonical runs are counted like the file path's chunks.
+        post(FromWorker::Chunk { ms });
+    }
+    live.post_shown(hop);
     true
 }

@@ -1,14 +1,19 @@
-//! The microphone: getUserMedia into an AudioWorklet that only forwards samples. The page
-//! reads each block's level for the meter and passes the block on, transferred, to the
-//! generation worker's streaming prosody extractor.
+//! The microphone: getUserMedia into an AudioWorklet that only forwards samples, in blocks of
+//! 256 with the audio-clock position of each block's first sample, straight to the generation
+//! worker (a `MessageChannel` whose ends go to the worklet and, with `live_start`, to the
+//! worker), which analyses each block as it arrives. The page's main thread, which may be
+//! busy drawing, is not on that path: it only hears the level for the meter, the samples
+//! sent and the audio time of live sample 0 (which the live motion is scheduled against,
+//! [`crate::live_pacing::Schedule`]).
 
 use std::collections::VecDeque;
 
-use js_sys::Float32Array;
 use wasm_bindgen::closure::Closure;
 use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_futures::JsFuture;
 use web_sys::{AudioContext, AudioWorkletNode, MediaStream, MediaStreamAudioSourceNode};
+
+use crate::live_pacing::Schedule;
 
 use super::audio::js_message;
 use super::protocol::ToWorker;
@@ -87,50 +92,63 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
             features_start: 0,
             motion: VecDeque::new(),
             motion_start: 0,
-            started_ctx_s: ctx.current_time(),
+            sample_rate_hz: rate,
+            started_ctx_s: None,
             samples_received: 0,
             level: 0.0,
             chunk_starts: VecDeque::new(),
             last_chunk_seed: None,
             play_frame: 0.0,
+            runs: 0,
+            every_frames: 0,
+            schedule: Schedule::default(),
+            onsets: VecDeque::new(),
         });
         s.mic = MicState::On;
+    }
+    // The samples go from the audio thread straight to the generation worker: one end of a
+    // channel to the worklet, the other to the worker.
+    let channel = web_sys::MessageChannel::new().map_err(|e| js_message(&e))?;
+    let port = node.port().map_err(|e| js_message(&e))?;
+    let hand_over = js_sys::Object::new();
+    let _ = js_sys::Reflect::set(&hand_over, &"port".into(), &channel.port1());
+    port.post_message_with_transferable(&hand_over, &js_sys::Array::of1(&channel.port1()))
+        .map_err(|e| format!("connecting the microphone: {}", js_message(&e)))?;
+    {
+        let mut s = shared.borrow_mut();
         let seed = s.seed;
         s.post(ToWorker::LiveStart {
             session,
             sample_rate_hz: rate,
             seed,
+            port: channel.port2(),
         });
     }
     let target = shared.clone();
     let on_message =
         Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
-            let Ok(block) = event.data().dyn_into::<Float32Array>() else {
-                return;
+            // `{level, start, sent}`: the meter, the audio-clock frame of sample 0 and the
+            // samples sent to the worker so far.
+            let data = event.data();
+            let get = |key: &str| {
+                js_sys::Reflect::get(&data, &key.into())
+                    .ok()
+                    .and_then(|v| v.as_f64())
             };
             let mut s = target.borrow_mut();
-            let s = &mut *s;
-            let (Some(live), Some(worker)) = (
-                s.live.as_mut().filter(|l| l.session == session),
-                s.worker.as_ref(),
-            ) else {
+            let Some(live) = s.live.as_mut().filter(|l| l.session == session) else {
                 return;
             };
-            let posted = worker.timed("live_audio", || {
-                let samples = block.to_vec();
-                let energy: f32 = samples.iter().map(|v| v * v).sum();
-                live.level = (energy / samples.len().max(1) as f32).sqrt();
-                live.samples_received += samples.len() as u64;
-                worker.post(ToWorker::LiveAudio {
-                    session,
-                    samples: block,
-                })
-            });
-            if let Err(e) = posted {
-                s.error = Some(e);
+            if let Some(level) = get("level") {
+                live.level = level as f32;
+            }
+            if let Some(sent) = get("sent") {
+                live.samples_received = sent as u64;
+            }
+            if live.started_ctx_s.is_none() {
+                live.started_ctx_s = get("start").map(|f| f / f64::from(rate));
             }
         });
-    let port = node.port().map_err(|e| js_message(&e))?;
     port.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
     Ok(Mic {
         stream,

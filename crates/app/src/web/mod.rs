@@ -127,6 +127,39 @@ pub fn status() -> Result<String, JsValue> {
             "motion_seed": t.motion_seed,
         })
     });
+    let ctx_time_s = s.audio_ctx.as_ref().map(|c| c.current_time());
+    let live = s.live.as_ref().map(|l| {
+        let fps = f64::from(gesture_model::MOTION_FPS);
+        let heard = l.features_start + l.features.len();
+        let shown = l.play_frame.floor() as usize;
+        let received_s = l.samples_received as f64 / f64::from(l.sample_rate_hz.max(1));
+        serde_json::json!({
+            "started_ctx_s": l.started_ctx_s,
+            "ctx_time_s": ctx_time_s,
+            "play_frame": l.play_frame,
+            "play_audio_s": l.started_ctx_s.map(|t| t + l.play_frame / fps),
+            "features_at_play": shown
+                .checked_sub(l.features_start)
+                .and_then(|i| l.features.get(i))
+                .map(|f| f.to_vec()),
+            "target_delay_s": l.schedule.delay_s(),
+            "late_frames": l.schedule.late_count(),
+            "every_frames": l.every_frames,
+            "generator_runs": l.runs,
+            "heard_frames": heard,
+            "motion_frames": l.motion_start + l.motion.len(),
+            // Audio handed to the worker but not analysed yet (the extractor's own look-ahead
+            // of about 0.2 s included): a growing figure would mean the worker falls behind.
+            "backlog_s": received_s - heard as f64 / fps,
+            "onsets": l.onsets.iter().map(|o| serde_json::json!({
+                "frame": o.frame,
+                "ready_latency_s": o.ready_latency_s,
+                "latency_s": o.latency_s,
+                "drawn_latency_s": o.drawn_latency_s,
+                "blend_latency_s": o.blend_latency_s,
+            })).collect::<Vec<_>>(),
+        })
+    });
     let playback = s
         .player
         .as_ref()
@@ -160,6 +193,7 @@ pub fn status() -> Result<String, JsValue> {
         "frame_ms_p95": s.frame_ms_p95(),
         "first_frame_ms": s.first_frame_ms,
         "latency_s": s.latency_s,
+        "live": live,
         "progress": s.progress,
         "avatar": s.avatar_name,
         "take": take,

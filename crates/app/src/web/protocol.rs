@@ -38,13 +38,14 @@ pub enum ToWorker {
     /// The page's seed changed: live input uses it from its next chunk.
     Seed { seed: u64 },
     /// A microphone session starts (a new one restarts the live analysis).
+    /// A microphone session starts: the worklet's samples come in on `port` (transferred), as
+    /// `{samples, frame}` messages straight from the audio thread, not through the page.
     LiveStart {
         session: u64,
         sample_rate_hz: u32,
         seed: u64,
+        port: web_sys::MessagePort,
     },
-    /// Microphone samples of `session` (transferred).
-    LiveAudio { session: u64, samples: Float32Array },
     /// The microphone stopped.
     LiveStop,
 }
@@ -99,14 +100,22 @@ pub enum FromWorker {
         session: u64,
         features: Vec<[f32; 3]>,
     },
-    /// One live chunk: its newly final (smoothed) poses, where the chunk starts, its seed and
-    /// how long the generator took.
+    /// Live motion frames that became showable (smoothed), from frame `first_frame` of the
+    /// session on; the chunk they belong to starts at `chunk_start`; the seed in use; the
+    /// generator runs since the last such message (`runs`, the newest taking `ms`) and the hop
+    /// H the worker now re-runs the provisional chunk at (`every_frames`).
     LivePoses {
         session: u64,
+        first_frame: usize,
         chunk_start: usize,
         seed: u64,
         poses: Vec<Pose>,
+        runs: u64,
         ms: f64,
+        every_frames: usize,
+        /// Audio-clock seconds of the newest sample analysed when these frames became
+        /// showable.
+        heard_s: f64,
     },
     /// Live input failed; with `stop` the analysis could not start at all.
     LiveFailed {
@@ -250,7 +259,6 @@ impl ToWorker {
             ToWorker::File { .. } => "file",
             ToWorker::Seed { .. } => "seed",
             ToWorker::LiveStart { .. } => "live_start",
-            ToWorker::LiveAudio { .. } => "live_audio",
             ToWorker::LiveStop => "live_stop",
         }
     }
@@ -287,13 +295,12 @@ impl ToWorker {
                 session,
                 sample_rate_hz,
                 seed,
+                port,
             } => out
                 .u64("session", session)
                 .u64("rate", sample_rate_hz.into())
-                .u64("seed", seed),
-            ToWorker::LiveAudio { session, samples } => {
-                out.u64("session", session).floats("samples", &samples)
-            }
+                .u64("seed", seed)
+                .moved("port", &port, port.clone().into()),
             ToWorker::LiveStop => out,
         }
         .done()
@@ -337,10 +344,10 @@ impl ToWorker {
                 session: m.u64("session")?,
                 sample_rate_hz: rate(m.u64("rate")?)?,
                 seed: m.u64("seed")?,
-            },
-            "live_audio" => ToWorker::LiveAudio {
-                session: m.u64("session")?,
-                samples: m.floats("samples")?,
+                port: m
+                    .value("port")?
+                    .dyn_into()
+                    .map_err(|_| "`port` is not a MessagePort")?,
             },
             "live_stop" => ToWorker::LiveStop,
             other => return Err(format!("unknown message `{other}`")),
@@ -416,15 +423,23 @@ impl FromWorker {
             }
             FromWorker::LivePoses {
                 session,
+                first_frame,
                 chunk_start,
                 seed,
                 poses,
+                runs,
                 ms,
+                every_frames,
+                heard_s,
             } => out
                 .u64("session", session)
+                .u64("first_frame", first_frame as u64)
                 .u64("chunk_start", chunk_start as u64)
                 .u64("seed", seed)
+                .u64("runs", runs)
                 .f64("ms", ms)
+                .u64("every_frames", every_frames as u64)
+                .f64("heard_s", heard_s)
                 .frames("poses", &poses),
             FromWorker::LiveFailed {
                 session,
@@ -482,10 +497,16 @@ impl FromWorker {
             },
             "live_poses" => FromWorker::LivePoses {
                 session: m.u64("session")?,
+                first_frame: usize::try_from(m.u64("first_frame")?)
+                    .map_err(|_| "`first_frame` is out of range")?,
                 chunk_start: usize::try_from(m.u64("chunk_start")?)
                     .map_err(|_| "`chunk_start` is out of range")?,
                 seed: m.u64("seed")?,
+                runs: m.u64("runs")?,
                 ms: m.f64("ms")?,
+                every_frames: usize::try_from(m.u64("every_frames")?)
+                    .map_err(|_| "`every_frames` is out of range")?,
+                heard_s: m.f64("heard_s")?,
                 poses: m.frames::<POSE_DIM>("poses")?,
             },
             "live_failed" => FromWorker::LiveFailed {

@@ -12,6 +12,8 @@ use gesture_model::manifest::Manifest;
 use gesture_model::rest_pose::REST_POSE;
 use gesture_model::synth::Pose;
 
+use crate::live_pacing::Schedule;
+
 use super::audio::Player;
 use super::gen_client::GenWorker;
 use super::protocol::ToWorker;
@@ -88,8 +90,10 @@ pub struct Live {
     /// Motion frames ready to show, frame `motion_start + i` is at `i` in the queue.
     pub motion: VecDeque<Pose>,
     pub motion_start: usize,
-    /// Audio clock (AudioContext seconds) of live sample 0.
-    pub started_ctx_s: f64,
+    /// The microphone's sample rate (the AudioContext's).
+    pub sample_rate_hz: u32,
+    /// Audio clock (AudioContext seconds) of live sample 0, from the worklet's first block.
+    pub started_ctx_s: Option<f64>,
     /// Samples received since the start.
     pub samples_received: u64,
     /// RMS level of the last block (0..1), for the meter.
@@ -98,8 +102,36 @@ pub struct Live {
     pub chunk_starts: VecDeque<usize>,
     /// The seed the newest live chunk was generated with.
     pub last_chunk_seed: Option<u64>,
-    /// Where playback of the motion queue is (frames, fractional).
+    /// The live motion frame on screen (fractional: two frames blended).
     pub play_frame: f64,
+    /// Generator runs the worker made for this session.
+    pub runs: u64,
+    /// The worker's live hop H: a provisional run every H new frames.
+    pub every_frames: usize,
+    /// Which frame to show when, on the audio clock.
+    pub schedule: Schedule,
+    /// The latest speech onsets (see [`LiveOnset`]).
+    pub onsets: VecDeque<LiveOnset>,
+}
+
+/// Live speech onsets kept for `status()`.
+pub const LIVE_ONSETS_KEPT: usize = 64;
+
+/// A speech onset (half a second of unvoiced frames, then a voiced one) of live input, on the
+/// audio clock, each latency with the smoother's group delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveOnset {
+    pub frame: usize,
+    /// When the worker could show its motion frame (the newest audio it had heard then)
+    /// minus the frame's own time: the pipeline alone, as `gesticulate bench live` measures.
+    pub ready_latency_s: f64,
+    /// When the page's schedule puts it on screen (the target delay, or its arrival if that
+    /// was later) minus its time: voice to motion.
+    pub latency_s: f64,
+    /// The same at the first drawn frame showing it (adds up to one drawing interval).
+    pub drawn_latency_s: Option<f64>,
+    /// The same, to the moment the blend from idle into live motion passed one half.
+    pub blend_latency_s: Option<f64>,
 }
 
 /// Everything the page shows and the API reports.
