@@ -92,8 +92,9 @@ async function benchPath(name, webgpu) {
     const on = await waitForStatus(page, (st) => st.live && st.live.onsets.length >= 6, 40_000, 'six speech onsets').catch(() => status(page));
     const onsets = on.live ? on.live.onsets.map((o) => o.latency_s).sort((a, b) => a - b) : [];
     const q = (v, p) => (v.length ? v[Math.round((v.length - 1) * p)].toFixed(3) : '-');
-    const blends = on.live ? on.live.onsets.map((o) => o.blend_latency_s).filter((v) => v !== null).sort((a, b) => a - b) : [];
-    console.log(`[${name}] mic onset to motion (${on.generator} generator, H=${on.live?.every_frames}): p50 ${q(onsets, 0.5)} s, p90 ${q(onsets, 0.9)} s over ${onsets.length} onsets; blend past half p50 ${q(blends, 0.5)} s; target delay ${on.live?.target_delay_s?.toFixed(3)} s, ${on.live?.late_frames} late frames, backlog ${on.live?.backlog_s?.toFixed(3)} s`);
+    const field = (key) => (on.live ? on.live.onsets.map((o) => o[key]).filter((v) => v !== null).sort((a, b) => a - b) : []);
+    const [readyOn, drawn, blends] = ['ready_latency_s', 'drawn_latency_s', 'blend_latency_s'].map(field);
+    console.log(`[${name}] mic onset to motion (${on.generator} generator, H=${on.live?.every_frames}): p50 ${q(onsets, 0.5)} s, p90 ${q(onsets, 0.9)} s over ${onsets.length} onsets (worker ready p50 ${q(readyOn, 0.5)} s, drawn p50 ${q(drawn, 0.5)} s at ${on.fps.toFixed(1)} fps); blend past half p50 ${q(blends, 0.5)} s; target delay ${on.live?.target_delay_s?.toFixed(3)} s, ${on.live?.late_frames} late frames, backlog ${on.live?.backlog_s?.toFixed(3)} s`);
   } finally {
     await browser.close();
     await server.close();

@@ -20,6 +20,9 @@ pub const SPEAKING_WINDOW_FRAMES: usize = 10;
 /// Margin on top of the structural delay for the worklet's blocks, message hops and the
 /// generator's own time, at the start (the schedule raises it if frames come late).
 pub const JITTER_MARGIN_S: f64 = 0.01;
+/// How fast the target delay comes back down while frames arrive a whole frame early
+/// (seconds per second of audio).
+pub const EASE_BACK_PER_S: f64 = 0.05;
 /// Frequency at which the smoother's group delay is counted (the band of the gestures).
 pub const GESTURE_HZ: f64 = 1.0;
 
@@ -61,8 +64,9 @@ pub fn smoother_delay_s() -> f64 {
 /// delay never goes below a floor: the structural delay plus one frame (the two frames
 /// blended around a fractional position must both have arrived) plus H - 1 frames (frames
 /// come in bursts of H when the worker re-runs its estimate every H frames). It starts a
-/// margin above that floor, is raised at once when frames turn out late, and is lowered
-/// slowly back towards the floor while they arrive a whole frame early.
+/// margin above that floor (at the floor when H grows), is raised at once when frames turn
+/// out late, and is lowered back towards the floor ([`EASE_BACK_PER_S`]) while they arrive a
+/// whole frame early.
 #[derive(Debug, Clone)]
 pub struct Schedule {
     /// The floor for H = 1.
@@ -100,10 +104,8 @@ impl Schedule {
     /// The worker's hop H now: frames arrive up to H - 1 frames after the first of a burst.
     pub fn set_every_frames(&mut self, every_frames: usize) {
         let extra = every_frames.saturating_sub(1) as f64 / f64::from(MOTION_FPS);
-        let floor = self.base_s + extra;
-        self.delay_s += (floor - self.floor_s).max(0.0);
-        self.floor_s = floor;
-        self.delay_s = self.delay_s.max(floor);
+        self.floor_s = self.base_s + extra;
+        self.delay_s = self.delay_s.max(self.floor_s);
     }
 
     /// The target delay now, seconds.
@@ -124,15 +126,16 @@ impl Schedule {
         // Blending frames k and k + 1 needs both.
         let newest = available as f64 - 1.0;
         if want.ceil() > newest && want > 0.0 {
-            let late_by = (want.ceil() - newest) / fps;
+            // Just enough that the blend's later frame is the newest one.
+            let late_by = (want - newest).max(0.0) / fps;
             self.delay_s += late_by;
             self.late += 1;
             self.early_s = 0.0;
         } else if newest - want.ceil() >= 1.0 {
             self.early_s += dt_s.max(0.0);
-            if self.early_s > 2.0 {
-                // Give back a little of a raise that is no longer needed, 5 ms a frame drawn.
-                self.delay_s = (self.delay_s - 0.005).max(self.floor_s);
+            if self.early_s > 1.0 {
+                // Give back a raise that is no longer needed.
+                self.delay_s = (self.delay_s - EASE_BACK_PER_S * dt_s.max(0.0)).max(self.floor_s);
             }
         } else {
             self.early_s = 0.0;
@@ -298,6 +301,15 @@ mod tests {
             s.delay_s() < raised && s.delay_s() >= floor,
             "{}",
             s.delay_s()
+        );
+        // A slower generator (a run every 3 frames) lifts the floor by two frames.
+        let base = structural_delay_s() + 1.0 / fps;
+        s.set_every_frames(3);
+        assert!((s.delay_s() - (base + 0.1)).abs() < 1e-9, "{}", s.delay_s());
+        s.set_every_frames(1);
+        assert!(
+            (s.delay_s() - (base + 0.1)).abs() < 1e-9,
+            "lowered only by arriving early"
         );
     }
 }
