@@ -70,6 +70,26 @@ fn fast_matches_reference_on_random_batches() {
 }
 
 #[test]
+fn every_backend_gives_the_same_bits() {
+    // The backends round alike (multiply-adds are never fused), so a seed gives the same
+    // motion on every machine and in the page.
+    let model = Model::bundled().expect("bundled model loads");
+    let inputs = random_chunk_inputs(&model.manifest.architecture, 5, 77);
+    let outputs: Vec<Vec<Vec<f32>>> = backends()
+        .into_iter()
+        .map(|backend| {
+            FastGenerator::with_backend(&model.weights, 5, backend)
+                .expect("backend available")
+                .generate(&inputs)
+                .expect("valid inputs")
+        })
+        .collect();
+    for other in &outputs[1..] {
+        assert_eq!(other, &outputs[0]);
+    }
+}
+
+#[test]
 fn fast_matches_reference_on_the_golden_inputs() {
     for (name, golden_file) in [
         ("bundled", "default.golden.safetensors"),

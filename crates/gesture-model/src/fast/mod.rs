@@ -16,7 +16,7 @@
 //!
 //! All buffers are allocated in [`FastGenerator::new`] for `max_batch` chunks; larger requests
 //! run in slices of that size. [`FastGenerator::generate_into`] allocates nothing.
-//! The instruction set is chosen at construction ([`simd::Backend::best`]): AVX2 + FMA on
+//! The instruction set is chosen at construction ([`simd::Backend::best`]): AVX2 on
 //! x86-64 CPUs that have them, simd128 in wasm builds with that target feature, else portable
 //! Rust.
 

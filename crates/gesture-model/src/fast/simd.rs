@@ -2,8 +2,8 @@
 //!
 //! The kernels in [`super::kernels`] are written once, generic over [`Simd`], and instantiated
 //! for each backend:
-//! - [`Avx2`]: x86-64 with AVX2 and FMA, detected at run time (the default x86-64 target only
-//!   guarantees SSE2, so the binary must not assume them);
+//! - [`Avx2`]: x86-64 with AVX2, detected at run time (the default x86-64 target only
+//!   guarantees SSE2, so the binary must not assume it);
 //! - [`Wasm128`]: wasm32 built with the `simd128` target feature (chosen at compile time: a
 //!   wasm module either validates with SIMD instructions or not at all);
 //! - [`Portable`]: plain Rust over `[f32; 8]`, which the compiler vectorises for whatever the
@@ -12,7 +12,7 @@
 //! This is the only module of the crate with `unsafe` code. It has two kinds:
 //! - the `core::arch` intrinsics, which are `unsafe` to call outside functions compiled with
 //!   their target feature. [`Avx2`] can only be made by [`Avx2::detect`] after the CPU has
-//!   reported AVX2 and FMA, so every intrinsic behind it runs on a CPU that has it;
+//!   reported AVX2, so every intrinsic behind it runs on a CPU that has it;
 //! - unaligned loads and stores, each from a slice whose length is checked first.
 //!
 //! Every backend method is `#[inline(always)]`, so that after monomorphisation the kernels
@@ -43,7 +43,10 @@ pub trait Simd: Copy {
     fn sub(self, a: Self::V, b: Self::V) -> Self::V;
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
     fn div(self, a: Self::V, b: Self::V) -> Self::V;
-    /// `a * b + c` (fused where the hardware has it).
+    /// `a * b + c`, rounded after the product and after the sum, never fused: then every
+    /// backend gives the same bits as the others and as the reference's dot products (a seed
+    /// means the same motion in the CLI and the page), where fused multiply-adds drifted to
+    /// 1.8e-5 from the reference over a 70-chunk sequence.
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
     fn max(self, a: Self::V, b: Self::V) -> Self::V;
     fn min(self, a: Self::V, b: Self::V) -> Self::V;
@@ -139,7 +142,7 @@ impl Simd for Portable {
     }
     #[inline(always)]
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
-        // Not `f32::mul_add`: without hardware FMA that is a slow library call.
+        // Not `f32::mul_add`: not fused, as on every backend (see `Simd::mul_add`).
         std::array::from_fn(|i| a[i] * b[i] + c[i])
     }
     #[inline(always)]
@@ -168,19 +171,18 @@ mod x86 {
     use super::{Simd, LANES};
     use std::arch::x86_64::*;
 
-    /// AVX2 + FMA; only [`Avx2::detect`] makes one, on a CPU that has both.
+    /// AVX2; only [`Avx2::detect`] makes one, on a CPU that has it.
     #[derive(Debug, Clone, Copy)]
     pub struct Avx2(());
 
     impl Avx2 {
-        /// `Some` when this CPU has AVX2 and FMA.
+        /// `Some` when this CPU has AVX2.
         pub fn detect() -> Option<Self> {
-            (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
-                .then_some(Self(()))
+            is_x86_feature_detected!("avx2").then_some(Self(()))
         }
     }
 
-    // SAFETY (every `unsafe` block below): an `Avx2` exists only on a CPU with AVX2 and FMA
+    // SAFETY (every `unsafe` block below): an `Avx2` exists only on a CPU with AVX2
     // (see `detect`), and loads and stores go through slices of at least `LANES` values.
     impl Simd for Avx2 {
         type V = __m256;
@@ -219,7 +221,7 @@ mod x86 {
         }
         #[inline(always)]
         fn mul_add(self, a: __m256, b: __m256, c: __m256) -> __m256 {
-            unsafe { _mm256_fmadd_ps(a, b, c) }
+            unsafe { _mm256_add_ps(_mm256_mul_ps(a, b), c) }
         }
         #[inline(always)]
         fn max(self, a: __m256, b: __m256) -> __m256 {
@@ -311,7 +313,7 @@ mod wasm {
         }
         #[inline(always)]
         fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
-            // Baseline simd128 has no fused multiply-add.
+            // Not fused, as on every backend (see `Simd::mul_add`).
             self.add(self.mul(a, b), c)
         }
         #[inline(always)]
@@ -340,7 +342,7 @@ mod wasm {
 pub enum Backend {
     /// Plain Rust, vectorised by the compiler.
     Portable,
-    /// x86-64 AVX2 + FMA.
+    /// x86-64 AVX2.
     Avx2,
     /// wasm32 simd128.
     Wasm128,
@@ -372,11 +374,11 @@ impl Backend {
         }
     }
 
-    /// A short name for reports ("avx2+fma", "wasm simd128", "portable").
+    /// A short name for reports ("avx2", "wasm simd128", "portable").
     pub fn name(self) -> &'static str {
         match self {
             Backend::Portable => "portable",
-            Backend::Avx2 => "avx2+fma",
+            Backend::Avx2 => "avx2",
             Backend::Wasm128 => "wasm simd128",
         }
     }
@@ -395,7 +397,7 @@ pub fn dispatch<K: Kernel>(backend: Backend, kernel: K) -> K::Output {
         #[cfg(target_arch = "x86_64")]
         Backend::Avx2 => {
             if let Some(s) = Avx2::detect() {
-                // SAFETY: the CPU has AVX2 and FMA (just detected).
+                // SAFETY: the CPU has AVX2 (just detected).
                 return unsafe { run_avx2(s, kernel) };
             }
         }
@@ -406,10 +408,10 @@ pub fn dispatch<K: Kernel>(backend: Backend, kernel: K) -> K::Output {
     kernel.run(Portable)
 }
 
-/// The kernel compiled with AVX2 and FMA enabled, so the inlined intrinsics and the compiler's
+/// The kernel compiled with AVX2 enabled, so the inlined intrinsics and the compiler's
 /// own vectorisation use them.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 unsafe fn run_avx2<K: Kernel>(s: Avx2, kernel: K) -> K::Output {
     kernel.run(s)
 }
