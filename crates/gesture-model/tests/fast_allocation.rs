@@ -4,6 +4,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+use gesture_model::fast::simd::Backend;
 use gesture_model::noise::random_chunk_inputs;
 use gesture_model::{FastGenerator, Model};
 
@@ -40,7 +41,9 @@ fn generate_into_does_not_allocate() {
     let a = model.manifest.architecture;
     let inputs = random_chunk_inputs(&a, 5, 0);
     // A batch of 2 runs the 5 chunks in three slices, the last one partial.
-    let mut fast = FastGenerator::new(&model.weights, 2).expect("fast generator");
+    // One thread: starting scoped threads allocates (their stacks), nothing else does.
+    let mut fast =
+        FastGenerator::with_threads(&model.weights, 2, Backend::best(), 1).expect("fast generator");
     let mut out = vec![0.0; inputs.len() * fast.output_len()];
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);

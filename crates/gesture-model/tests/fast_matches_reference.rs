@@ -87,6 +87,12 @@ fn every_backend_gives_the_same_bits() {
     for other in &outputs[1..] {
         assert_eq!(other, &outputs[0]);
     }
+    // Nor does splitting the batch over threads change a bit.
+    let one_thread = FastGenerator::with_threads(&model.weights, 5, Backend::Portable, 1)
+        .expect("portable")
+        .generate(&inputs)
+        .expect("valid inputs");
+    assert_eq!(one_thread, outputs[0]);
 }
 
 #[test]

@@ -2,9 +2,10 @@
 //! reference) against PyTorch.
 //!
 //! All in one run on the same machine and the same weights: per-chunk latency at batch 1,
-//! throughput at batch `--batch` (default 16), the fast CPU generator and the CPU reference
-//! (one thread each), and PyTorch on CPU through the trainer's Python environment (its default
-//! thread count, printed); then a whole `--file-s` second file as
+//! throughput at batch `--batch` (default 16), the fast CPU generator (a batch split over two
+//! threads where the machine has them) and the CPU reference (one thread), and PyTorch on CPU
+//! through the trainer's Python environment (its default thread count); the threads of each
+//! are printed; then a whole `--file-s` second file as
 //! `gesticulate synth` does it (on the GPU one chained sequence, `GpuGenerator::run_sequence`;
 //! also one submission per chunk, for comparison).
 
@@ -241,7 +242,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         Some(Err(error)) => say!(js, "WGSL generator (GPU): skipped, {error}"),
     }
 
-    // The fast CPU generator, one thread; B=--batch as one batched call.
+    // The fast CPU generator: B=1 on one thread, B=--batch as one call split over its threads.
     let mut fast1 = FastGenerator::new(&model.weights, 1)?;
     let mut fast_b = FastGenerator::new(&model.weights, batch)?;
     let mut out1 = vec![0.0; fast1.output_len()];
@@ -255,11 +256,11 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
         || Ok(fast_b.generate_into(&many, &mut out_b)?),
     )?;
     record(&mut figures, "cpu_fast", spread.median, batch_s, batch);
-    figures.insert("cpu_fast_threads".into(), json!(1));
+    figures.insert("cpu_fast_threads".into(), json!(fast_b.threads()));
     figures.insert("cpu_fast_backend".into(), json!(fast1.backend().name()));
     row(
         js,
-        "fast CPU (1 thread)",
+        &format!("fast CPU (B=16: {} threads)", fast_b.threads()),
         Some(spread.median),
         Some(batch_s),
         batch,

@@ -120,19 +120,17 @@ fn tile<S: Simd, const MR: usize, const NP: usize>(
     let k = w.in_dim;
     let a_rows: [&[f32]; MR] =
         std::array::from_fn(|i| &a.data[(row + i) * a.stride..(row + i) * a.stride + k]);
-    // Each panel walked as `k` lines of PANEL values: no bounds check per line.
-    let mut lines: [std::slice::ChunksExact<'_, f32>; NP] =
-        std::array::from_fn(|j| w.panel(first + j).chunks_exact(PANEL));
+    let panels: [&[f32]; NP] = std::array::from_fn(|j| w.panel(first + j));
     let mut acc = [[[s.splat(0.0); 2]; NP]; MR];
     for kk in 0..k {
-        let avs: [S::V; MR] = std::array::from_fn(|i| s.splat(a_rows[i][kk]));
         for j in 0..NP {
-            let Some(b) = lines[j].next() else { break };
+            let b = &panels[j][kk * PANEL..(kk + 1) * PANEL];
             let b0 = s.load(b);
             let b1 = s.load(&b[LANES..]);
             for i in 0..MR {
-                acc[i][j][0] = s.mul_add(avs[i], b0, acc[i][j][0]);
-                acc[i][j][1] = s.mul_add(avs[i], b1, acc[i][j][1]);
+                let av = s.splat(a_rows[i][kk]);
+                acc[i][j][0] = s.mul_add(av, b0, acc[i][j][0]);
+                acc[i][j][1] = s.mul_add(av, b1, acc[i][j][1]);
             }
         }
     }

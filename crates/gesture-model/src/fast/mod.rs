@@ -15,7 +15,9 @@
 //! - LayerNorm and the output MLP run over contiguous rows.
 //!
 //! All buffers are allocated in [`FastGenerator::new`] for `max_batch` chunks; larger requests
-//! run in slices of that size. [`FastGenerator::generate_into`] allocates nothing.
+//! run in slices of that size. [`FastGenerator::generate_into`] allocates nothing on one
+//! thread. Natively a batch of two or more chunks is split over two threads (the chunks are
+//! independent); a single chunk, as in live input and a file's chain of chunks, runs on one.
 //! The instruction set is chosen at construction ([`simd::Backend::best`]): AVX2 on
 //! x86-64 CPUs that have them, simd128 in wasm builds with that target feature, else portable
 //! Rust.
@@ -170,12 +172,23 @@ pub struct FastGenerator {
     backend: Backend,
     max_batch: usize,
     weights: PackedWeights,
-    scratch: Scratch,
+    /// One set of buffers per thread, each for `ceil(max_batch / threads)` chunks.
+    scratch: Vec<Scratch>,
+}
+
+/// Threads a batch is split over by default: two natively where the machine has them (the
+/// chunks of a batch are independent), one in wasm (no threads there).
+pub fn default_threads() -> usize {
+    if cfg!(target_arch = "wasm32") {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+    }
 }
 
 impl FastGenerator {
     /// Packs `weights` and allocates buffers for batches of up to `max_batch` chunks, on the
-    /// fastest backend this machine has.
+    /// fastest backend this machine has, with [`default_threads`].
     pub fn new(weights: &GeneratorWeights, max_batch: usize) -> Result<Self, ModelError> {
         Self::with_backend(weights, max_batch, Backend::best())
     }
@@ -187,8 +200,22 @@ impl FastGenerator {
         max_batch: usize,
         backend: Backend,
     ) -> Result<Self, ModelError> {
+        Self::with_threads(weights, max_batch, backend, default_threads())
+    }
+
+    /// As [`FastGenerator::with_backend`], splitting each batch of two or more chunks over
+    /// `threads` threads (scoped, started per call; a single chunk runs on the caller's).
+    pub fn with_threads(
+        weights: &GeneratorWeights,
+        max_batch: usize,
+        backend: Backend,
+        threads: usize,
+    ) -> Result<Self, ModelError> {
         if max_batch == 0 {
             return Err(ModelError::input("max_batch", "must be at least 1"));
+        }
+        if threads == 0 {
+            return Err(ModelError::input("threads", "must be at least 1"));
         }
         if !backend.is_available() {
             return Err(ModelError::input(
@@ -204,8 +231,15 @@ impl FastGenerator {
             backend,
             max_batch,
             weights: PackedWeights::new(weights),
-            scratch: Scratch::new(&weights.arch, max_batch),
+            scratch: (0..threads.min(max_batch))
+                .map(|_| Scratch::new(&weights.arch, max_batch.div_ceil(threads)))
+                .collect(),
         })
+    }
+
+    /// Threads a batch is split over.
+    pub fn threads(&self) -> usize {
+        self.scratch.len()
     }
 
     /// The instruction set in use.
@@ -224,8 +258,9 @@ impl FastGenerator {
     }
 
     /// Writes the outputs of `inputs` one after the other into `out`
-    /// (`inputs.len() x frames x pose_dim`), without allocating. Every input is checked
-    /// before any is run.
+    /// (`inputs.len() x frames x pose_dim`), without allocating (on one thread; starting the
+    /// other threads is the only allocation with several). Every input is checked before any
+    /// is run.
     pub fn generate_into(
         &mut self,
         inputs: &[ChunkInput],
@@ -245,37 +280,63 @@ impl FastGenerator {
             .chunks(self.max_batch)
             .zip(out.chunks_mut(self.max_batch * len))
         {
-            for (slot, input) in batch.iter().enumerate() {
-                self.stage(slot, &input.audio, &input.z, &input.seed);
+            // Chunk i runs on thread i / per, in its slot i % per.
+            let per = batch.len().div_ceil(self.scratch.len());
+            for (i, input) in batch.iter().enumerate() {
+                let scratch = &mut self.scratch[i / per];
+                stage(
+                    &self.arch,
+                    scratch,
+                    i % per,
+                    &input.audio,
+                    &input.z,
+                    &input.seed,
+                );
             }
-            self.run(batch.len());
-            out.copy_from_slice(&self.scratch.out[..batch.len() * len]);
+            self.run(batch.len(), per);
+            for (part, scratch) in out.chunks_mut(per * len).zip(&self.scratch) {
+                part.copy_from_slice(&scratch.out[..part.len()]);
+            }
         }
         Ok(())
     }
 
-    /// Copies one chunk's (checked) inputs into batch slot `slot`.
-    fn stage(&mut self, slot: usize, audio: &[f32], z: &[f32], seed: &[f32]) {
-        let a = &self.arch;
-        let s = &mut self.scratch;
-        s.audio[slot * audio.len()..(slot + 1) * audio.len()].copy_from_slice(audio);
-        s.z[slot * z.len()..(slot + 1) * z.len()].copy_from_slice(z);
-        let seeded = a.seed_frames * a.pose_dim;
-        s.seed[slot * seeded..(slot + 1) * seeded].copy_from_slice(&seed[..seeded]);
+    /// Runs `chunks` staged chunks, `per` on each thread's buffers in turn; the poses land in
+    /// each `scratch.out`.
+    fn run(&mut self, chunks: usize, per: usize) {
+        let (a, w, backend) = (&self.arch, &self.weights, self.backend);
+        let forward = move |s: &mut Scratch, chunks: usize| {
+            dispatch(backend, Forward { a, w, s, chunks });
+        };
+        let mut parts = self
+            .scratch
+            .iter_mut()
+            .enumerate()
+            .map(|(t, s)| (s, chunks.saturating_sub(t * per).min(per)))
+            .filter(|(_, n)| *n > 0);
+        let Some((first, first_n)) = parts.next() else {
+            return;
+        };
+        if first_n == chunks {
+            // All on this thread: no scope (it allocates its bookkeeping).
+            forward(first, first_n);
+            return;
+        }
+        std::thread::scope(|scope| {
+            for (s, n) in parts {
+                scope.spawn(move || forward(s, n));
+            }
+            forward(first, first_n);
+        });
     }
+}
 
-    /// Runs the first `chunks` staged slots; the poses land in `scratch.out`.
-    fn run(&mut self, chunks: usize) {
-        dispatch(
-            self.backend,
-            Forward {
-                a: &self.arch,
-                w: &self.weights,
-                s: &mut self.scratch,
-                chunks,
-            },
-        );
-    }
+/// Copies one chunk's (checked) inputs into slot `slot` of `s`.
+fn stage(a: &Architecture, s: &mut Scratch, slot: usize, audio: &[f32], z: &[f32], seed: &[f32]) {
+    s.audio[slot * audio.len()..(slot + 1) * audio.len()].copy_from_slice(audio);
+    s.z[slot * z.len()..(slot + 1) * z.len()].copy_from_slice(z);
+    let seeded = a.seed_frames * a.pose_dim;
+    s.seed[slot * seeded..(slot + 1) * seeded].copy_from_slice(&seed[..seeded]);
 }
 
 impl ChunkGenerator for FastGenerator {
@@ -300,9 +361,16 @@ impl ChunkGenerator for FastGenerator {
         let mut outputs = Vec::with_capacity(chunks.len());
         let len = self.output_len();
         for chunk in chunks {
-            self.stage(0, &chunk.audio, &chunk.z, &seed);
-            self.run(1);
-            let out = self.scratch.out[..len].to_vec();
+            stage(
+                &self.arch,
+                &mut self.scratch[0],
+                0,
+                &chunk.audio,
+                &chunk.z,
+                &seed,
+            );
+            self.run(1, 1);
+            let out = self.scratch[0].out[..len].to_vec();
             next_seed(&out, &mut seed, seed_frames);
             outputs.push(out);
         }
