@@ -25,21 +25,9 @@ import numpy as np
 import torch
 
 from gesticulate_trainer.model import Generator
+from gesticulate_trainer.skeleton import MODEL_JOINTS
 
-JOINTS = (
-    "Spine",
-    "Spine1",
-    "Neck",
-    "Head",
-    "LeftShoulder",
-    "LeftArm",
-    "LeftForeArm",
-    "LeftHand",
-    "RightShoulder",
-    "RightArm",
-    "RightForeArm",
-    "RightHand",
-)
+JOINTS = MODEL_JOINTS
 PARTS: dict[str, tuple[str, ...]] = {
     "torso": ("Spine", "Spine1"),
     "head": ("Neck", "Head"),
