@@ -130,16 +130,11 @@ impl ChunkedSynthesis {
     /// The inputs of the next chunk (one per seed), when its features are all there (or the
     /// features are finished) and it is still needed.
     pub fn next_inputs(&self) -> Option<Vec<ChunkInput>> {
-        let k = self.chunks_done;
-        let start = k * self.hop_frames;
-        let ready = if self.finished {
-            self.frames > 0 && k < self.chunks_needed()
-        } else {
-            start + self.chunk_frames <= self.frames
-        };
-        if !ready {
+        if !self.next_is_ready() {
             return None;
         }
+        let k = self.chunks_done;
+        let start = k * self.hop_frames;
         let f = self.audio_dim;
         let window: Vec<f32> = (0..self.chunk_frames)
             .flat_map(|t| {
@@ -148,6 +143,17 @@ impl ChunkedSynthesis {
             })
             .collect();
         Some(self.chunk_inputs(k, &window))
+    }
+
+    /// Whether [`Self::next_inputs`] has a chunk: its features are all there (or finished)
+    /// and it is still needed.
+    fn next_is_ready(&self) -> bool {
+        let k = self.chunks_done;
+        if self.finished {
+            self.frames > 0 && k < self.chunks_needed()
+        } else {
+            k * self.hop_frames + self.chunk_frames <= self.frames
+        }
     }
 
     /// Chunk `k`'s inputs for every take: the same audio `window`, each take's noise and seed
@@ -171,7 +177,7 @@ impl ChunkedSynthesis {
     /// [`Self::provisional_motion`]; once the chunk's audio is complete its canonical output
     /// replaces the estimate, so seeds and reproducibility are those of the file path.
     pub fn provisional_inputs(&self) -> Option<Vec<ChunkInput>> {
-        if self.finished || self.next_inputs().is_some() {
+        if self.finished || self.next_is_ready() {
             return None;
         }
         let k = self.chunks_done;
