@@ -15,7 +15,7 @@ use crate::camera::View;
 use crate::model::Avatar;
 use crate::skin_cpu::Skinned;
 
-/// Samples per pixel of the colour and depth targets.
+/// Samples per pixel of the colour and depth targets by default ([`AvatarRenderer::new`]).
 pub const MSAA_SAMPLES: u32 = 4;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Vertices per skinning workgroup (`@workgroup_size` in the shader).
@@ -87,16 +87,18 @@ struct Draw {
     material: wgpu::BindGroup,
 }
 
-/// Multisampled colour and depth targets of one size and format.
+/// Colour (multisampled, resolved into the caller's view; none with one sample) and depth
+/// targets of one size and format.
 struct Targets {
     size: (u32, u32),
-    color: wgpu::TextureView,
+    color: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
 }
 
 /// GPU resources to skin and draw one avatar.
 pub struct AvatarRenderer {
     format: wgpu::TextureFormat,
+    samples: u32,
     vertex_count: u32,
     palette_len: usize,
     palette: wgpu::Buffer,
@@ -119,13 +121,27 @@ fn mat4_cols(m: Mat4) -> [[f32; 4]; 4] {
 
 impl AvatarRenderer {
     /// Uploads the avatar's geometry, materials and textures and builds the pipelines for
-    /// colour targets of `format`.
+    /// colour targets of `format`, drawn with [`MSAA_SAMPLES`] samples per pixel.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         avatar: &Avatar,
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
+        Self::with_samples(device, queue, avatar, format, MSAA_SAMPLES)
+    }
+
+    /// As [`Self::new`], with `samples` per pixel (1 or 4: what every WebGPU device supports).
+    /// On software rasterisers each sample costs nearly as much as a pixel, so they draw with
+    /// one.
+    pub fn with_samples(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        avatar: &Avatar,
+        format: wgpu::TextureFormat,
+        samples: u32,
+    ) -> Result<Self, RenderError> {
+        let samples = if samples <= 1 { 1 } else { MSAA_SAMPLES };
         let mut source = Vec::with_capacity(avatar.vertex_count());
         let mut uvs: Vec<[f32; 2]> = Vec::with_capacity(avatar.vertex_count());
         let mut indices = Vec::new();
@@ -303,7 +319,7 @@ impl AvatarRenderer {
             source: wgpu::ShaderSource::Wgsl(MESH_WGSL.into()),
         });
         let multisample = wgpu::MultisampleState {
-            count: MSAA_SAMPLES,
+            count: samples,
             mask: !0,
             alpha_to_coverage_enabled: false,
         };
@@ -498,6 +514,7 @@ impl AvatarRenderer {
 
         Ok(Self {
             format,
+            samples,
             vertex_count,
             palette_len,
             palette,
@@ -579,15 +596,20 @@ impl AvatarRenderer {
         let Some(targets) = self.targets.as_ref() else {
             return;
         };
+        // Multisampled: draw into the MSAA target and resolve into `target`; else straight in.
+        let (view, resolve_target, store) = match &targets.color {
+            Some(msaa) => (msaa, Some(target), wgpu::StoreOp::Discard),
+            None => (target, None, wgpu::StoreOp::Store),
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("avatar"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &targets.color,
+                view,
                 depth_slice: None,
-                resolve_target: Some(target),
+                resolve_target,
                 ops: wgpu::Operations {
                     load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Discard,
+                    store,
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
@@ -630,7 +652,7 @@ impl AvatarRenderer {
                         depth_or_array_layers: 1,
                     },
                     mip_level_count: 1,
-                    sample_count: MSAA_SAMPLES,
+                    sample_count: self.samples,
                     dimension: wgpu::TextureDimension::D2,
                     format,
                     usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -640,7 +662,7 @@ impl AvatarRenderer {
         };
         Targets {
             size: (width, height),
-            color: make(self.format, "avatar msaa colour"),
+            color: (self.samples > 1).then(|| make(self.format, "avatar msaa colour")),
             depth: make(DEPTH_FORMAT, "avatar depth"),
         }
     }

@@ -262,7 +262,26 @@ impl OffscreenAvatar {
         width: u32,
         height: u32,
     ) -> Result<Self, RenderError> {
-        let renderer = AvatarRenderer::new(device, queue, &avatar, FORMAT)?;
+        Self::with_samples(
+            device,
+            queue,
+            avatar,
+            retarget,
+            (width, height),
+            crate::gpu::MSAA_SAMPLES,
+        )
+    }
+
+    /// As [`Self::new`], drawn with `samples` per pixel (see [`AvatarRenderer::with_samples`]).
+    pub fn with_samples(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        avatar: Avatar,
+        retarget: Retarget,
+        (width, height): (u32, u32),
+        samples: u32,
+    ) -> Result<Self, RenderError> {
+        let renderer = AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)?;
         let view = rest_view(&avatar, &retarget, width as f32 / height as f32);
         let target = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen avatar"),

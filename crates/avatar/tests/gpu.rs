@@ -178,3 +178,42 @@ fn mannequin_matches_golden_images() {
         );
     }
 }
+
+/// Share of pixels that may differ beyond the step between one sample and four: the edges,
+/// where MSAA blends avatar and backdrop (about 2% of the picture at this size).
+const ONE_SAMPLE_OUTLIER_SHARE: f64 = 0.05;
+
+#[test]
+fn one_sample_draws_the_same_picture_but_its_edges() {
+    let Some((device, queue)) = support::device() else {
+        return;
+    };
+    let avatar = avatar::load_glb(avatar::MANNEQUIN_GLB).expect("mannequin");
+    let retarget = Retarget::new(&avatar, None).expect("retarget");
+    let size = GOLDEN_SIZE;
+    let mut four = OffscreenAvatar::with_samples(
+        &device,
+        &queue,
+        avatar.clone(),
+        retarget.clone(),
+        size,
+        4,
+    )
+    .expect("4 samples");
+    let mut one =
+        OffscreenAvatar::with_samples(&device, &queue, avatar, retarget, size, 1).expect("1");
+    let pose = NamedPose::ALL[1].rotations();
+    let a = four.render(&device, &queue, &pose).expect("render 4");
+    let b = one.render(&device, &queue, &pose).expect("render 1");
+    let (mean, share) = compare(&a, &b);
+    eprintln!(
+        "1 against 4 samples: mean diff {mean:.3}, {:.2}% pixels",
+        share * 100.0
+    );
+    assert!(share > 0.0, "one sample should alias some edge pixels");
+    assert!(
+        share <= ONE_SAMPLE_OUTLIER_SHARE && mean <= GOLDEN_MEAN_TOLERANCE,
+        "one sample differs from four beyond the edges: mean {mean:.2}, {:.2}% pixels",
+        share * 100.0
+    );
+}

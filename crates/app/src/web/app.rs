@@ -8,7 +8,7 @@
 use std::f32::consts::TAU;
 
 use avatar::pose::{self, JointRotations};
-use egui::{Color32, Pos2, Rect, Stroke};
+use egui::{Color32, Pos2, Stroke};
 use gesture_model::rest_pose::rest_rotations;
 use gesture_model::rotation::quat_to_rotvec;
 use gesture_model::skeleton::POSE_DIM;
@@ -21,6 +21,7 @@ use super::clock::now_ms;
 use super::protocol::ToWorker;
 use super::scene::Scene;
 use super::state::{GeneratorKind, Live, Shared, LIVE_PLOT_FRAMES};
+use super::view_blit::BlitPipeline;
 use crate::live_pacing::{smoother_delay_s, speaking_at};
 /// Live motion kept (for display and the BVH export): 60 s.
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
@@ -52,8 +53,33 @@ fn record_onsets(live: &mut Live, shown: usize, latency_s: f64, weight: f32) {
     }
 }
 
+/// Parts of a frame the page can leave out (`?off=panel,plot,avatar`), so that the page bench
+/// can tell what a frame costs on a given adapter.
+#[derive(Clone, Copy, Default)]
+struct Off {
+    /// The control panel (and with it the plot).
+    panel: bool,
+    /// Only the F0 / power plot.
+    plot: bool,
+    /// The avatar (skinning, its pass and its image in the view).
+    avatar: bool,
+}
+
+impl Off {
+    fn from_url() -> Self {
+        let list = url_param("off").unwrap_or_default();
+        let has = |name: &str| list.split(',').any(|p| p.trim() == name);
+        Self {
+            panel: has("panel"),
+            plot: has("plot"),
+            avatar: has("avatar"),
+        }
+    }
+}
+
 pub struct App {
     shared: Shared,
+    off: Off,
     scene: Option<Scene>,
     last_frame_ms: f64,
     start_ms: f64,
@@ -93,7 +119,7 @@ fn idle_pose(t_s: f32) -> JointRotations {
 }
 
 /// A query parameter of the page address.
-fn url_param(name: &str) -> Option<String> {
+pub(super) fn url_param(name: &str) -> Option<String> {
     let search = web_sys::window()?.location().search().ok()?;
     web_sys::UrlSearchParams::new_with_str(&search)
         .ok()?
@@ -143,12 +169,28 @@ impl App {
                 .filter(|v| v.is_finite())
                 .map_or(if software { 0.5 } else { 1.0 }, |v| v.clamp(0.25, 2.0));
             s.gpu_skinning = webgpu && url_param("skinning").as_deref() != Some("cpu");
+            s.msaa_samples = url_param("msaa")
+                .and_then(|v| v.parse::<u32>().ok())
+                .map_or(
+                    if software {
+                        1
+                    } else {
+                        avatar::gpu::MSAA_SAMPLES
+                    },
+                    |v| if v > 1 { avatar::gpu::MSAA_SAMPLES } else { 1 },
+                );
+            BlitPipeline::install(
+                &rs.device,
+                rs.target_format,
+                &mut rs.renderer.write().callback_resources,
+            );
             match Scene::load(
                 &rs.device,
                 &rs.queue,
                 &s.default_avatar,
                 "default mannequin",
                 s.gpu_skinning,
+                s.msaa_samples,
             ) {
                 Ok(sc) => scene = Some(sc),
                 Err(e) => s.error = Some(e),
@@ -171,6 +213,7 @@ impl App {
         actions::write_seed_to_url(seed_edit);
         Ok(Self {
             shared,
+            off: Off::from_url(),
             scene,
             last_frame_ms: now_ms(),
             start_ms: now_ms(),
@@ -237,12 +280,12 @@ impl App {
         let Some((bytes, name)) = request else {
             return;
         };
-        let compute = self.shared.borrow().gpu_skinning;
-        let outcome = Scene::load(&rs.device, &rs.queue, &bytes, &name, compute).map(|scene| {
-            if let Some(mut old) = self.scene.replace(scene) {
-                old.release(rs);
-            }
-        });
+        let (compute, samples) = {
+            let s = self.shared.borrow();
+            (s.gpu_skinning, s.msaa_samples)
+        };
+        let outcome = Scene::load(&rs.device, &rs.queue, &bytes, &name, compute, samples)
+            .map(|scene| self.scene = Some(scene));
         let mut s = self.shared.borrow_mut();
         match &outcome {
             Ok(()) => {
@@ -439,8 +482,10 @@ impl App {
             }
         });
         ui.separator();
-        self.plot(ui);
-        ui.separator();
+        if !self.off.plot {
+            self.plot(ui);
+            ui.separator();
+        }
         self.readouts(ui);
     }
 
@@ -587,12 +632,21 @@ impl eframe::App for App {
         let rotations = self.current_pose(dt_ms / 1000.0);
         self.shared.borrow_mut().pose = pose_vector(&rotations);
 
-        egui::Panel::right("controls")
-            .exact_size(PANEL_WIDTH)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
-            });
-        egui::CentralPanel::default().show(ui, |ui| {
+        if !self.off.panel {
+            egui::Panel::right("controls")
+                .exact_size(PANEL_WIDTH)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
+                });
+        }
+        // The avatar's picture covers the whole central panel: filling it first would only
+        // cost fragments (software rasterisers pay for each).
+        let central = if self.scene.is_some() && !self.off.avatar {
+            egui::CentralPanel::default().frame(egui::Frame::NONE)
+        } else {
+            egui::CentralPanel::default()
+        };
+        central.show(ui, |ui| {
             let rect = ui.available_rect_before_wrap();
             self.shared.borrow_mut().view_rect =
                 [rect.left(), rect.top(), rect.width(), rect.height()];
@@ -606,11 +660,11 @@ impl eframe::App for App {
                 (w as f32 * scale).round() as u32,
                 (h as f32 * scale).round() as u32,
             );
-            if let Some(scene) = self.scene.as_mut() {
+            if self.off.avatar {
+            } else if let Some(scene) = self.scene.as_mut() {
                 match scene.render(&rs, &rotations, w, h) {
-                    Ok(id) => {
-                        let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
-                        ui.painter().image(id, rect, uv, Color32::WHITE);
+                    Ok(picture) => {
+                        ui.painter().add(picture.paint(rect));
                     }
                     Err(e) => self.shared.borrow_mut().error = Some(e),
                 }

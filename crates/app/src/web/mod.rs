@@ -4,7 +4,7 @@
 //! (analysis and generation, from [`gen_worker::gen_worker_message`]).
 //!
 //! - [`app`]: the egui panel and the avatar view, one frame at a time;
-//! - [`scene`]: the avatar drawn into a texture egui shows;
+//! - [`scene`], [`view_blit`]: the avatar drawn into a texture and shown in egui's pass;
 //! - [`gen_worker`]: the worker's side: the generators, file takes and live chunks;
 //! - [`gen_client`]: the page's side: posts audio and requests, applies the replies;
 //! - [`protocol`]: the messages between the two;
@@ -26,6 +26,7 @@ mod protocol;
 mod scene;
 mod scene_cpu;
 mod state;
+mod view_blit;
 
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -99,7 +100,11 @@ pub async fn start(
     runner
         .start(
             canvas,
-            eframe::WebOptions::default(),
+            eframe::WebOptions {
+                dithering: !app::url_param("off")
+                    .is_some_and(|l| l.split(',').any(|p| p.trim() == "dither")),
+                ..Default::default()
+            },
             Box::new(move |cc| {
                 app::App::new(cc, app_shared)
                     .map(|a| Box::new(a) as Box<dyn eframe::App>)
@@ -170,6 +175,7 @@ pub fn status() -> Result<String, JsValue> {
         "render_scale": s.render_scale,
         "view_rect": s.view_rect,
         "gpu_skinning": s.gpu_skinning,
+        "msaa_samples": s.msaa_samples,
         "generator": match s.generator_kind {
             state::GeneratorKind::Gpu => "gpu",
             state::GeneratorKind::Cpu => "cpu",

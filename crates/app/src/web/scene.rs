@@ -1,11 +1,11 @@
-//! The avatar drawn into an offscreen texture that egui shows as an image.
+//! The avatar drawn into an offscreen texture that a paint callback shows in egui's pass
+//! ([`super::view_blit`]).
 //!
-//! Why render-to-texture rather than an egui paint callback: the avatar crate's renderer opens
-//! its own render pass (4x MSAA, depth, resolve into the caller's view), which a paint callback
+//! Why render-to-texture rather than drawing in the callback: the avatar crate's renderer opens
+//! its own render pass (MSAA, depth, resolve into the caller's view), which a paint callback
 //! (handed egui's already-open pass) cannot host. The texture has the avatar crate's headless
-//! format (`Rgba8UnormSrgb`), the same kind of texture egui samples for its own images.
-//! Without compute shaders (WebGL2) the avatar is skinned on the CPU instead
-//! ([`super::scene_cpu`]).
+//! format (`Rgba8UnormSrgb`). Without compute shaders (WebGL2) the avatar is skinned on the
+//! CPU instead ([`super::scene_cpu`]).
 
 use avatar::camera::View;
 use avatar::gpu::AvatarRenderer;
@@ -13,13 +13,14 @@ use avatar::pose::JointRotations;
 use avatar::{Avatar, Retarget};
 
 use super::scene_cpu::CpuRenderer;
+use super::view_blit::Picture;
 
 /// How the avatar is skinned and drawn.
 enum Draw {
-    /// The avatar crate's compute skinning + MSAA renderer (WebGPU).
-    Gpu(AvatarRenderer),
+    /// The avatar crate's compute skinning + MSAA renderer (WebGPU); boxed, both being large.
+    Gpu(Box<AvatarRenderer>),
     /// CPU skinning and a plain pipeline (WebGL2).
-    Cpu(CpuRenderer),
+    Cpu(Box<CpuRenderer>),
 }
 
 /// Colour format of the offscreen target.
@@ -27,11 +28,11 @@ const FORMAT: wgpu::TextureFormat = avatar::headless::FORMAT;
 /// Largest side of the offscreen target, so a huge window cannot request a huge texture.
 const MAX_SIDE_PX: u32 = 2048;
 
-/// The offscreen colour target of one size, registered with egui.
+/// The offscreen colour target of one size, bound for the paint callback.
 struct Target {
     size_px: (u32, u32),
     view: wgpu::TextureView,
-    egui_id: egui::TextureId,
+    picture: Picture,
 }
 
 /// One loaded avatar: geometry on the GPU, its retargeting and framing.
@@ -46,29 +47,30 @@ pub struct Scene {
 
 impl Scene {
     /// Loads a `.glb`, retargets the model's joints onto it and uploads it; `compute` picks
-    /// GPU skinning. Every failure is a readable message (bad file, no skin, unmappable
-    /// skeleton, too-large textures).
+    /// GPU skinning, drawn with `samples` per pixel (1 or 4). Every failure is a readable
+    /// message (bad file, no skin, unmappable skeleton, too-large textures).
     pub fn load(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         glb: &[u8],
         name: &str,
         compute: bool,
+        samples: u32,
     ) -> Result<Self, String> {
         let avatar =
             avatar::load_glb(glb).map_err(|e| format!("{name}: not a usable avatar: {e}"))?;
         let retarget = Retarget::new(&avatar, None)
             .map_err(|e| format!("{name}: cannot retarget the gesture skeleton: {e}"))?;
         let renderer = if compute {
-            Draw::Gpu(
-                AvatarRenderer::new(device, queue, &avatar, FORMAT)
+            Draw::Gpu(Box::new(
+                AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)
                     .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
-            )
+            ))
         } else {
-            Draw::Cpu(
+            Draw::Cpu(Box::new(
                 CpuRenderer::new(device, &avatar, FORMAT)
                     .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
-            )
+            ))
         };
         Ok(Self {
             avatar,
@@ -80,14 +82,14 @@ impl Scene {
     }
 
     /// Skins and draws the avatar in `rotations` at `width_px` x `height_px` and returns the
-    /// egui texture holding the picture (valid until the next call).
+    /// picture for the paint callback (valid until the next call).
     pub fn render(
         &mut self,
         state: &egui_wgpu::RenderState,
         rotations: &JointRotations,
         width_px: u32,
         height_px: u32,
-    ) -> Result<egui::TextureId, String> {
+    ) -> Result<Picture, String> {
         let (w, h) = (
             width_px.clamp(1, MAX_SIDE_PX),
             height_px.clamp(1, MAX_SIDE_PX),
@@ -103,7 +105,7 @@ impl Scene {
             }
         };
         if self.target.as_ref().is_none_or(|t| t.size_px != (w, h)) {
-            self.target = Some(self.make_target(state, w, h));
+            self.target = Some(Self::make_target(state, w, h)?);
         }
         let Some(target) = self.target.as_ref() else {
             return Err("no render target".to_string());
@@ -134,10 +136,10 @@ impl Scene {
             ),
         }
         state.queue.submit([encoder.finish()]);
-        Ok(target.egui_id)
+        Ok(target.picture.clone())
     }
 
-    fn make_target(&mut self, state: &egui_wgpu::RenderState, w: u32, h: u32) -> Target {
+    fn make_target(state: &egui_wgpu::RenderState, w: u32, h: u32) -> Result<Target, String> {
         let texture = state.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("avatar view"),
             size: wgpu::Extent3d {
@@ -153,34 +155,16 @@ impl Scene {
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
-        let mut egui_renderer = state.renderer.write();
-        let egui_id = match self.target.take() {
-            Some(old) => {
-                egui_renderer.update_egui_texture_from_wgpu_texture(
-                    &state.device,
-                    &view,
-                    wgpu::FilterMode::Linear,
-                    old.egui_id,
-                );
-                old.egui_id
-            }
-            None => egui_renderer.register_native_texture(
-                &state.device,
-                &view,
-                wgpu::FilterMode::Linear,
-            ),
-        };
-        Target {
+        let picture = Picture::new(
+            &state.device,
+            &state.renderer.read().callback_resources,
+            &view,
+        )
+        .ok_or("the view's blit pipeline is not installed")?;
+        Ok(Target {
             size_px: (w, h),
             view,
-            egui_id,
-        }
-    }
-
-    /// Gives the egui texture back (when another avatar replaces this one).
-    pub fn release(&mut self, state: &egui_wgpu::RenderState) {
-        if let Some(target) = self.target.take() {
-            state.renderer.write().free_texture(&target.egui_id);
-        }
+            picture,
+        })
     }
 }

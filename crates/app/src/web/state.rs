@@ -155,6 +155,8 @@ pub struct State {
     pub view_rect: [f32; 4],
     /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
     pub gpu_skinning: bool,
+    /// Samples per pixel of the avatar's picture (1 or 4).
+    pub msaa_samples: u32,
     pub generator_kind: GeneratorKind,
     pub notice: Option<String>,
     /// The last error shown in the page (bad file, bad avatar, mic denied).
@@ -212,6 +214,7 @@ impl State {
             render_scale: 1.0,
             view_rect: [0.0; 4],
             gpu_skinning: false,
+            msaa_samples: avatar::gpu::MSAA_SAMPLES,
             generator_kind: GeneratorKind::Cpu,
             notice: None,
             error: None,
