@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything Gesticulate needs, idempotently, on Debian 12 (run as root): system
-# packages, the Rust toolchain's wasm32 target, wasm-bindgen-cli at the Cargo.lock version and the
-# trainer's Python environment. Each step checks first and does nothing when already done, so
+# packages, the Rust toolchain's wasm32 target, wasm-bindgen-cli at the Cargo.lock version, the
+# shared build caches and the trainer's Python environment. Each step checks first and does nothing when already done, so
 # running it again is fast. Sourced by scripts/demo.sh and scripts/test.sh; can be run alone.
 set -euo pipefail
 
@@ -77,37 +77,92 @@ if [ -n "$WBG_VERSION" ]; then
   fi
 fi
 
-# --- Trainer's Python environment --------------------------------------------------------------
-VENV="$ROOT/trainer/.venv"
-STAMP="$VENV/.gesticulate-installed"
-WANT="$(sha256sum trainer/pyproject.toml | cut -d' ' -f1)"
-if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
-  # torch from PyPI brings its CUDA libraries: about 6 GiB installed.
-  need_space 7168 "the trainer's Python environment (torch)"
+# --- Caches outside the clone ------------------------------------------------------------------
+# What takes long to build and changes rarely lives under GESTICULATE_CACHE (default
+# ~/.cache/gesticulate), keyed by what defines it, so that a fresh clone reuses it and a change
+# rebuilds it: cargo's target directory by Cargo.lock and the toolchain, the trainer's
+# dependencies by their pinned list and the Python version. The two most recent of each are kept.
+CACHE="${GESTICULATE_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/gesticulate}"
+mkdir -p "$CACHE"
+prune_cache() { # prune_cache PREFIX KEEP_PATH: keeps KEEP_PATH and the newest other PREFIX*
+  local old
+  old="$(find "$CACHE" -maxdepth 1 -name "$1*" ! -path "$2" -printf '%T@ %p\n' | sort -rn | tail -n +2 | cut -d' ' -f2-)"
+  [ -z "$old" ] || { say "removing old caches: $old"; echo "$old" | xargs rm -rf; }
+}
+
+# cargo's target directory: target/ in the clone is a link to the shared one, unless the clone
+# already has a directory of its own (which is then used as it is).
+if command -v cargo >/dev/null 2>&1; then
+  TARGET_KEY="$( (cat Cargo.lock; rustc -vV) | sha256sum | cut -c1-16)"
+  SHARED_TARGET="$CACHE/target-$TARGET_KEY"
+  if [ -L target ] && [ "$(readlink target)" != "$SHARED_TARGET" ]; then
+    rm target
+  fi
+  if [ ! -e target ]; then
+    mkdir -p "$SHARED_TARGET"
+    ln -s "$SHARED_TARGET" target
+    say "target/ -> $SHARED_TARGET (shared build cache)"
+  fi
+  [ ! -L target ] || { touch "$SHARED_TARGET"; prune_cache target- "$SHARED_TARGET"; }
 fi
-if [ ! -x "$VENV/bin/pip" ]; then
-  say "creating the trainer's virtual environment"
-  # pip is bootstrapped in a second step so that its output is kept: venv swallows it. A venv
-  # left half made is removed, so the next run starts over instead of finding no pip.
-  ENSUREPIP_LOG="$ROOT/trainer/.ensurepip.log"
-  if ! python3 -m venv --without-pip "$VENV" >"$ENSUREPIP_LOG" 2>&1 ||
-    ! "$VENV/bin/python" -m ensurepip --upgrade --default-pip >>"$ENSUREPIP_LOG" 2>&1; then
-    tail -n 30 "$ENSUREPIP_LOG" >&2
-    rm -rf "$VENV"
-    echo "setup: creating the trainer's virtual environment failed (log above; $(free_mib) MiB" \
+
+# --- Trainer's Python environment --------------------------------------------------------------
+# The dependencies (torch: about 6 GiB) are installed once per pinned list into a shared
+# environment; the clone's trainer/.venv is a small environment of its own that sees the shared
+# packages (a .pth file) and has the trainer installed from this clone (editable).
+PYTHON_VERSION="$(python3 -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
+# The pinned requirements: [project] dependencies and the dev extra of trainer/pyproject.toml.
+REQUIREMENTS="$(python3 -c '
+import tomllib
+p = tomllib.load(open("trainer/pyproject.toml", "rb"))["project"]
+print("\n".join([*p["dependencies"], *p["optional-dependencies"]["dev"]]))')"
+DEPS_KEY="$( (echo "$PYTHON_VERSION"; echo "$REQUIREMENTS"; echo "setuptools>=68") | sha256sum | cut -c1-16)"
+DEPS_VENV="$CACHE/trainer-deps-$DEPS_KEY"
+if [ ! -f "$DEPS_VENV/.complete" ]; then
+  need_space 7168 "the trainer's Python dependencies (torch)"
+  say "installing the trainer's dependencies into $DEPS_VENV (torch is large; once per pinned list)"
+  rm -rf "$DEPS_VENV"
+  # pip is bootstrapped in a second step so that its output is kept: venv swallows it.
+  LOG="$CACHE/trainer-deps-$DEPS_KEY.log"
+  echo "$REQUIREMENTS" >"$CACHE/requirements-$DEPS_KEY.txt"
+  if ! { python3 -m venv --without-pip "$DEPS_VENV" &&
+    "$DEPS_VENV/bin/python" -m ensurepip --upgrade --default-pip &&
+    "$DEPS_VENV/bin/python" -m pip install --upgrade pip "setuptools>=68" &&
+    "$DEPS_VENV/bin/python" -m pip install -r "$CACHE/requirements-$DEPS_KEY.txt"; } >"$LOG" 2>&1; then
+    tail -n 30 "$LOG" >&2
+    rm -rf "$DEPS_VENV"
+    echo "setup: installing the trainer's dependencies failed (full log: $LOG; $(free_mib) MiB" \
       "of disk free)" >&2
     exit 1
   fi
-  rm -f "$ENSUREPIP_LOG"
+  rm -f "$LOG" "$CACHE/requirements-$DEPS_KEY.txt"
+  touch "$DEPS_VENV/.complete"
 fi
+touch "$DEPS_VENV"
+prune_cache trainer-deps- "$DEPS_VENV"
+
+VENV="$ROOT/trainer/.venv"
+STAMP="$VENV/.gesticulate-installed"
+WANT="$DEPS_VENV $(sha256sum trainer/pyproject.toml | cut -d' ' -f1)"
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
-  say "installing the trainer and its dependencies (torch is large; once)"
-  PIP_LOG="$VENV/pip-install.log"
-  if ! { "$VENV/bin/pip" install --upgrade pip && "$VENV/bin/pip" install -e "trainer[dev]"; } >"$PIP_LOG" 2>&1; then
-    tail -n 30 "$PIP_LOG" >&2
-    echo "setup: installing the trainer failed (full log: $PIP_LOG)" >&2
+  say "linking the trainer's environment (trainer/.venv) to its dependencies"
+  rm -rf "$VENV"
+  python3 -m venv --without-pip "$VENV"
+  SITE="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+  DEPS_SITE="$("$DEPS_VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+  echo "$DEPS_SITE" >"$SITE/gesticulate-trainer-deps.pth"
+  # pip and setuptools come from the shared environment; the trainer itself from this clone.
+  if ! "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e trainer \
+    >"$CACHE/trainer-link.log" 2>&1; then
+    tail -n 30 "$CACHE/trainer-link.log" >&2
+    rm -rf "$VENV"
+    echo "setup: installing the trainer into trainer/.venv failed" >&2
     exit 1
   fi
+  # ruff is a native program; pytest must run on this environment's interpreter.
+  ln -sf "$DEPS_VENV/bin/ruff" "$VENV/bin/ruff"
+  printf '#!/bin/sh\nexec "$(dirname "$0")/python" -m pytest "$@"\n' >"$VENV/bin/pytest"
+  chmod +x "$VENV/bin/pytest"
   echo "$WANT" >"$STAMP"
 fi
 

@@ -7,11 +7,31 @@ set -euo pipefail
 exec </dev/null
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+# Each step's wall time, printed at the end (also when a step fails).
+STEP_NAMES=()
+STEP_STARTS=()
+step() {
+  STEP_NAMES+=("$*")
+  STEP_STARTS+=("$(date +%s)")
+  printf '\n\033[1m== %s\033[0m\n' "$*"
+}
+print_durations() {
+  local rc=$? end i next
+  end="$(date +%s)"
+  printf '\n\033[1m== step durations\033[0m\n'
+  for i in "${!STEP_NAMES[@]}"; do
+    next="${STEP_STARTS[$((i + 1))]:-$end}"
+    printf '%6ss  %s\n' "$((next - STEP_STARTS[i]))" "${STEP_NAMES[$i]}"
+  done
+  printf '%6ss  in all%s\n' "$((end - STEP_STARTS[0]))" "$([ "$rc" = 0 ] || echo " (failed, exit $rc)")"
+}
+trap print_durations EXIT
+
+step "set-up (scripts/setup.sh)"
 # shellcheck source=scripts/setup.sh
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
-
-step() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
 
 step "rustfmt"
 cargo fmt --all -- --check
@@ -46,4 +66,4 @@ cargo clippy --locked --target wasm32-unknown-unknown -p gesticulate --lib -- -D
 scripts/build-web.sh
 (cd web && node --test --test-concurrency=1 tests/)
 
-step "all tests passed"
+printf '\n\033[1m== all tests passed\033[0m\n'

@@ -1,12 +1,17 @@
 //! `gesticulate bench live` end to end: the live path streams real speech and its shown
-//! frames stay near the file path's motion.
+//! frames stay near the file path's motion and about as smooth.
 
 mod support;
 use support::{gesticulate, speech};
 
+/// The live path's goals: shown frames within this many degrees RMS of the file path's, and
+/// at most this much jerkier.
+const RMS_DEG_BOUND: f64 = 1.5;
+const JERK_RATIO_BOUND: f64 = 1.15;
+
 #[test]
 fn bench_live_streams_speech_and_reports_its_figures() {
-    let Some(wav) = speech("reading_short.wav") else {
+    let Some(wav) = speech("jfk_ask_not_16k.wav") else {
         return;
     };
     let wav = wav.to_str().expect("utf-8");
@@ -36,11 +41,14 @@ fn bench_live_streams_speech_and_reports_its_figures() {
     }
     let rms = report["rms_deg_vs_file"].as_f64().expect("rms");
     assert!(
-        rms > 0.0 && rms < 1.5,
+        rms > 0.0 && rms <= RMS_DEG_BOUND,
         "shown frames {rms} degrees from the file path"
     );
     let jerk = report["jerk_ratio"].as_f64().expect("jerk");
-    assert!(jerk > 0.5 && jerk < 1.5, "jerk ratio {jerk}");
+    assert!(
+        jerk > 0.5 && jerk <= JERK_RATIO_BOUND,
+        "live motion {jerk}x as jerky as the file path's"
+    );
 
     let bad = gesticulate(&["bench", "live", "no-such-file.wav", "--cpu"]);
     assert!(!bad.status.success());

@@ -19,7 +19,7 @@ use clap::Args;
 use gesture_model::filter::{Biquad, DEFAULT_CUTOFF_HZ};
 use gesture_model::noise::chunk_noise;
 use gesture_model::synth::live::{LiveSynthesis, DEFAULT_LOOKAHEAD_FRAMES};
-use gesture_model::synth::{synthesize, Pose, Smoothing};
+use gesture_model::synth::{mean_abs_jerk, synthesize, Pose, Smoothing};
 use gesture_model::{ChunkInput, MOTION_FPS};
 use prosody::{ProsodyConfig, StreamingModelExtractor};
 use serde_json::json;
@@ -66,25 +66,6 @@ pub struct BenchLiveArgs {
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
-
-/// Mean absolute third difference (jerk) of every joint component, per frame cubed.
-fn jerk(motion: &[Pose]) -> f64 {
-    let n = motion.len().saturating_sub(3);
-    if n == 0 {
-        return 0.0;
-    }
-    let total: f64 = (0..n)
-        .map(|t| {
-            (0..motion[t].len())
-                .map(|d| {
-                    let [a, b, c, e] = [0, 1, 2, 3].map(|i| f64::from(motion[t + i][d]));
-                    (e - 3.0 * c + 3.0 * b - a).abs()
-                })
-                .sum::<f64>()
-        })
-        .sum();
-    total / (n * motion[0].len()) as f64
 }
 
 pub fn run(args: &BenchLiveArgs) -> Result<()> {
@@ -200,7 +181,8 @@ pub fn run(args: &BenchLiveArgs) -> Result<()> {
         })
         .sum();
     let rms_deg = (sq / (compared.max(1) * a.pose_dim) as f64).sqrt();
-    let jerk_ratio = jerk(&shown[..compared]) / jerk(&file[..compared]).max(1e-12);
+    let jerk_ratio =
+        mean_abs_jerk(&shown[..compared]) / mean_abs_jerk(&file[..compared]).max(1e-12);
 
     let (p50, p90) = if latencies.is_empty() {
         (f64::NAN, f64::NAN)

@@ -23,6 +23,33 @@ use crate::manifest::Manifest;
 /// Frames a shown frame trails the newest heard frame by default (100 ms at 20 fps).
 pub const DEFAULT_LOOKAHEAD_FRAMES: usize = 2;
 
+/// Share of a correction left after each shown frame. A newer estimate (or the canonical chunk)
+/// seldom agrees exactly with the frames already shown from an older one; jumping to it would
+/// add a step to the motion at every run. Instead the difference at the last shown frame is
+/// carried into the new frames and halves with every frame.
+pub const CORRECTION_DECAY_PER_FRAME: f32 = 0.5;
+
+/// Mean absolute third difference (jerk) of every pose component, in units per frame cubed:
+/// how much less smooth live motion is than the file path's.
+pub fn mean_abs_jerk(motion: &[Pose]) -> f64 {
+    let n = motion.len().saturating_sub(3);
+    if n == 0 {
+        return 0.0;
+    }
+    let total: f64 = motion
+        .windows(4)
+        .map(|w| {
+            (0..w[0].len())
+                .map(|d| {
+                    let [a, b, c, e] = [0, 1, 2, 3].map(|i| f64::from(w[i][d]));
+                    (e - 3.0 * c + 3.0 * b - a).abs()
+                })
+                .sum::<f64>()
+        })
+        .sum();
+    total / (n * motion[0].len()) as f64
+}
+
 /// Which kind of generator run [`LiveSynthesis::next_run`] asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunKind {
@@ -51,6 +78,8 @@ pub struct LiveSynthesis {
     since_run: usize,
     /// The newest provisional output and the chunk it estimates.
     provisional: Option<(usize, Vec<f32>)>,
+    /// The last frame shown, for the correction of the next ones.
+    last_shown: Option<Pose>,
 }
 
 impl LiveSynthesis {
@@ -69,6 +98,7 @@ impl LiveSynthesis {
             shown: 0,
             since_run: 0,
             provisional: None,
+            last_shown: None,
         }
     }
 
@@ -162,28 +192,55 @@ impl LiveSynthesis {
 
     /// The de-normalised frames that have become showable since the last call, each once:
     /// canonical frames where they are final, else the newest estimate's while it is fresh
-    /// (frames wait for [`Self::next_run`]'s provisional run otherwise).
+    /// (frames wait for [`Self::next_run`]'s provisional run otherwise); each source's
+    /// disagreement with the last frame shown fades in ([`CORRECTION_DECAY_PER_FRAME`]).
     pub fn take_shown(&mut self) -> Vec<Pose> {
         let target = self.target();
         let final_frames = self.chunked.final_frames();
         let mut out = Vec::new();
+        // Each source is read from the last shown frame on, to measure its disagreement there.
+        let back = usize::from(self.last_shown.is_some());
         if self.shown < final_frames {
             let to = final_frames.min(target);
-            out.extend(self.chunked.motion(0, self.shown, to));
-            self.shown = self.shown.max(to);
+            let frames = self.chunked.motion(0, self.shown - back, to);
+            out.extend(self.blend_in(frames, back));
         }
         if self.shown < target && self.provisional_is_fresh() {
             if let Some((_, provisional)) = &self.provisional {
+                let back = usize::from(self.last_shown.is_some());
                 if let Ok(frames) =
                     self.chunked
-                        .provisional_motion(0, provisional, self.shown, target)
+                        .provisional_motion(0, provisional, self.shown - back, target)
                 {
-                    self.shown += frames.len();
-                    out.extend(frames);
+                    out.extend(self.blend_in(frames, back));
                 }
             }
         }
         out
+    }
+
+    /// Shows `frames` (starting `back` frames before the next unshown one: 0 or 1), each
+    /// moved by the source's disagreement with the last shown frame, fading.
+    fn blend_in(&mut self, frames: Vec<Pose>, back: usize) -> Vec<Pose> {
+        if frames.len() <= back {
+            return Vec::new();
+        }
+        let mut correction = match (back, self.last_shown) {
+            (1, Some(last)) => std::array::from_fn(|i| last[i] - frames[0][i]),
+            _ => [0.0; crate::skeleton::POSE_DIM],
+        };
+        let shown: Vec<Pose> = frames[back..]
+            .iter()
+            .map(|frame| {
+                correction
+                    .iter_mut()
+                    .for_each(|c| *c *= CORRECTION_DECAY_PER_FRAME);
+                std::array::from_fn(|i| frame[i] + correction[i])
+            })
+            .collect();
+        self.shown += shown.len();
+        self.last_shown = shown.last().copied();
+        shown
     }
 
     /// Pushes `features`, runs `generator` as often as needed and returns the newly shown
@@ -253,6 +310,39 @@ mod tests {
             let canonical = live.chunked().motion(0, 0, live.chunked().final_frames());
             assert_eq!(canonical[..], want[..canonical.len()]);
         }
+    }
+
+    /// Live motion may be this much jerkier than the file path's (the live path's goal).
+    const JERK_RATIO_BOUND: f64 = 1.15;
+
+    #[test]
+    fn shown_frames_are_about_as_smooth_as_the_file_path() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = FastGenerator::new(&model.weights, 1).expect("generator");
+        let feats = features(200);
+        let want = synthesize(
+            &model.manifest,
+            &mut generator,
+            &feats,
+            &[3],
+            Smoothing::None,
+        )
+        .expect("file synthesis")
+        .remove(0);
+        let mut live = LiveSynthesis::new(&model.manifest, 3, DEFAULT_LOOKAHEAD_FRAMES, 1);
+        let mut shown = Vec::new();
+        for f in &feats {
+            shown.extend(
+                live.push_and_run(std::slice::from_ref(f), &mut generator)
+                    .expect("live synthesis"),
+            );
+        }
+        let ratio = mean_abs_jerk(&shown) / mean_abs_jerk(&want[..shown.len()]);
+        eprintln!("jerk, live / file path: {ratio:.3}");
+        assert!(
+            ratio <= JERK_RATIO_BOUND,
+            "live motion {ratio:.3}x as jerky"
+        );
     }
 
     #[test]

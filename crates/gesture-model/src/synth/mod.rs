@@ -18,7 +18,7 @@ mod chunked;
 pub mod live;
 
 pub use chunked::ChunkedSynthesis;
-pub use live::LiveSynthesis;
+pub use live::{mean_abs_jerk, LiveSynthesis};
 
 /// Smooth, speech-like prosody frames for the synthesis tests.
 #[cfg(test)]
