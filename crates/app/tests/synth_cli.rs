@@ -201,3 +201,38 @@ fn bad_arguments_are_errors() {
     assert!(!result.status.success());
     assert!(String::from_utf8_lossy(&result.stderr).contains("loading model"));
 }
+
+#[test]
+fn energy_zero_is_the_rest_pose_and_bad_energies_are_refused() {
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("synth", "energy");
+    let (still, default, one) = (dir.join("0.csv"), dir.join("d.csv"), dir.join("1.csv"));
+    synth(&wav, &still, &["--seed", "2", "--cpu", "--energy", "0"]);
+    synth(&wav, &default, &["--seed", "2", "--cpu"]);
+    synth(&wav, &one, &["--seed", "2", "--cpu", "--energy", "1"]);
+    assert_eq!(std::fs::read(&default).ok(), std::fs::read(&one).ok());
+    let rest = gesture_model::rest_pose::rest_rotations();
+    for row in read_csv(&still) {
+        for (j, r) in rest.iter().enumerate() {
+            let v = glam::Vec3::from_slice(&row[1 + 3 * j..4 + 3 * j]);
+            let q = gesture_model::rotation::rotvec_to_quat(v);
+            let off = gesture_model::rotation::quat_to_rotvec(r.inverse() * q).length();
+            // The CSV's six decimals, through the low-pass of a constant.
+            assert!(off < 1e-4, "joint {j} is {off} rad from rest at energy 0");
+        }
+    }
+    for bad in ["3", "-1", "NaN"] {
+        let result = gesticulate(&[
+            "synth",
+            wav.to_str().expect("utf-8"),
+            "--out",
+            still.to_str().expect("utf-8"),
+            &format!("--energy={bad}"),
+        ]);
+        assert!(!result.status.success(), "--energy {bad} accepted");
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert!(stderr.contains("energy"), "{stderr}");
+    }
+}

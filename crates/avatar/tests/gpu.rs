@@ -191,15 +191,9 @@ fn one_sample_draws_the_same_picture_but_its_edges() {
     let avatar = avatar::load_glb(avatar::MANNEQUIN_GLB).expect("mannequin");
     let retarget = Retarget::new(&avatar, None).expect("retarget");
     let size = GOLDEN_SIZE;
-    let mut four = OffscreenAvatar::with_samples(
-        &device,
-        &queue,
-        avatar.clone(),
-        retarget.clone(),
-        size,
-        4,
-    )
-    .expect("4 samples");
+    let mut four =
+        OffscreenAvatar::with_samples(&device, &queue, avatar.clone(), retarget.clone(), size, 4)
+            .expect("4 samples");
     let mut one =
         OffscreenAvatar::with_samples(&device, &queue, avatar, retarget, size, 1).expect("1");
     let pose = NamedPose::ALL[1].rotations();

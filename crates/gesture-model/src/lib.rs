@@ -11,6 +11,7 @@
 //! - [`golden`]: the trainer's golden outputs that the generators are tested against.
 
 pub mod bvh;
+pub mod energy;
 pub mod error;
 pub mod fast;
 pub mod filter;

@@ -7,7 +7,7 @@ use clap::Args;
 use gesture_gpu::{headless_device, GpuGenerator};
 use gesture_model::filter::DEFAULT_CUTOFF_HZ;
 use gesture_model::skeleton::MODEL_JOINTS;
-use gesture_model::synth::{synthesize, Pose, Smoothing};
+use gesture_model::synth::{synthesize, Pose, PostProcess, Smoothing};
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
 use prosody::ProsodyConfig;
 
@@ -42,6 +42,10 @@ pub struct SynthArgs {
     /// Cut-off of the zero-phase low-pass in Hz; 0 disables smoothing.
     #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
     pub cutoff_hz: f32,
+    /// Gesture energy: each joint's rotation scaled away from the rest pose (0 = rest pose,
+    /// 1 = the model's motion, up to 2; the page's slider spans 0.25-1.5).
+    #[arg(long, default_value_t = gesture_model::energy::DEFAULT_ENERGY)]
+    pub energy: f32,
 }
 
 /// Output formats, by file extension.
@@ -150,6 +154,8 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     if !(args.cutoff_hz.is_finite() && (0.0..10.0).contains(&args.cutoff_hz)) {
         bail!("--cutoff-hz must be in 0 ..< 10 (the Nyquist frequency at 20 fps)");
     }
+    let energy = gesture_model::energy::check_energy(args.energy)
+        .map_err(|e| anyhow::anyhow!("--energy: {e}"))?;
     let model = load_model(args.model.as_deref())?;
     let features = wav_features(&args.input)?;
     let (mut generator, backend) = generator(
@@ -170,7 +176,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         generator.as_mut(),
         &features,
         &[args.seed],
-        smoothing,
+        PostProcess { energy, smoothing },
     )
     .context("generating motion")?;
     let motion = motions.pop().unwrap_or_default();

@@ -59,6 +59,23 @@ pub enum Smoothing {
     },
 }
 
+/// What happens to de-normalised motion: the energy scaling ([`crate::energy`]), then the
+/// smoothing. A [`Smoothing`] alone means energy 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PostProcess {
+    pub energy: f32,
+    pub smoothing: Smoothing,
+}
+
+impl From<Smoothing> for PostProcess {
+    fn from(smoothing: Smoothing) -> Self {
+        Self {
+            energy: crate::energy::DEFAULT_ENERGY,
+            smoothing,
+        }
+    }
+}
+
 /// Number of chunks needed for `frames` frames.
 pub fn chunk_count(frames: usize, chunk_frames: usize, hop_frames: usize) -> usize {
     if frames <= chunk_frames {
@@ -130,14 +147,17 @@ pub fn normalise_features(
     Ok(out)
 }
 
-/// Motion for `features` (20 fps prosody frames), one per seed in `seeds`.
+/// Motion for `features` (20 fps prosody frames), one per seed in `seeds`, post-processed by
+/// `post` (a [`Smoothing`] or a [`PostProcess`]).
 pub fn synthesize(
     manifest: &Manifest,
     generator: &mut dyn ChunkGenerator,
     features: &[[f32; 3]],
     seeds: &[u64],
-    smoothing: Smoothing,
+    post: impl Into<PostProcess>,
 ) -> Result<Vec<Vec<Pose>>, ModelError> {
+    let post = post.into();
+    crate::energy::check_energy(post.energy)?;
     let frames = features.len();
     if frames == 0 || seeds.is_empty() {
         return Ok(vec![Vec::new(); seeds.len()]);
@@ -218,7 +238,8 @@ pub fn synthesize(
                     *v = *v * s + m;
                 }
             }
-            smooth(&mut timeline, smoothing);
+            crate::energy::apply_energy(&mut timeline, post.energy);
+            smooth(&mut timeline, post.smoothing);
             timeline
         })
         .collect())
