@@ -56,6 +56,7 @@ async function main() {
   window.gesticulate = {
     status: async () => JSON.parse(wasm.status()),
     setSeed: (n) => wasm.setSeed(n),
+    setEnergy: (x) => wasm.setEnergy(x),
     loadAudio: (url) => wasm.loadAudio(url),
     loadAvatar: (url) => wasm.loadAvatar(url),
     resetAvatar: () => wasm.resetAvatar(),

@@ -136,6 +136,20 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
     assert.ok(seedDiff > 1e-3, `different seeds differ (max ${seedDiff})`);
     assert.match(page.url(), /[?&]seed=5\b/, 'the seed is in the address');
 
+    // Energy scales the motion's range; 1 is the model's motion; it is kept in the address.
+    const spread = (poses) => poses[0].reduce((sum, _, d) => sum + Math.max(...poses.map((p) => p[d])) - Math.min(...poses.map((p) => p[d])), 0);
+    await page.evaluate(() => window.gesticulate.setEnergy(0.25));
+    const low = await posesAt(page, TIMES_S);
+    await page.evaluate(() => window.gesticulate.setEnergy(1.5));
+    const high = await posesAt(page, TIMES_S);
+    assert.equal((await status(page)).energy, 1.5);
+    assert.match(page.url(), /[?&]energy=1\.5\b/, 'the energy is in the address');
+    console.log(`# pose spread over the take: energy 0.25 ${spread(low).toFixed(3)}, 1 ${spread(c).toFixed(3)}, 1.5 ${spread(high).toFixed(3)}`);
+    assert.ok(spread(low) < 0.5 * spread(c) && spread(high) > spread(c), 'energy scales the motion');
+    await page.evaluate(() => window.gesticulate.setEnergy(1));
+    const back = await posesAt(page, TIMES_S);
+    assert.equal(Math.max(...TIMES_S.map((_, i) => maxAbsDiff(back[i], c[i]))), 0, 'energy 1 is the model motion');
+
     // The pose follows playback: samples a moment apart differ.
     await page.evaluate(() => window.gesticulate.seek(0.5));
     const p1 = (await status(page)).pose;

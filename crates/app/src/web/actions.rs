@@ -183,16 +183,58 @@ pub async fn set_seed(shared: &Shared, seed: u64) -> Result<(), String> {
     let generation = {
         let mut s = shared.borrow_mut();
         s.seed = seed;
-        s.post(ToWorker::Seed { seed });
+        let energy = s.energy;
+        s.post(ToWorker::Gesture { seed, energy });
         s.request_file_motion();
         s.file_generation
     };
-    write_seed_to_url(seed);
+    write_url_param("seed", &seed.to_string());
     wait_for_motion(shared, generation).await
 }
 
-/// Replaces `?seed=` in the address bar (no reload), so the gesture can be shared.
+/// Sets the gesture energy (clamped to the slider's range); resolves when the file take's
+/// motion with it is ready. Live input takes it from its next frame.
+pub async fn set_energy(shared: &Shared, energy: f32) -> Result<(), String> {
+    let energy = clamp_energy(energy)?;
+    let generation = {
+        let mut s = shared.borrow_mut();
+        s.energy = energy;
+        let seed = s.seed;
+        s.post(ToWorker::Gesture { seed, energy });
+        s.request_file_motion();
+        s.file_generation
+    };
+    write_url_param("energy", &format!("{energy}"));
+    wait_for_motion(shared, generation).await
+}
+
+/// `energy` within the slider's range, or why it is not a number.
+pub fn clamp_energy(energy: f32) -> Result<f32, String> {
+    use gesture_model::energy::{MAX_ENERGY, MIN_ENERGY};
+    if energy.is_finite() {
+        Ok(energy.clamp(MIN_ENERGY, MAX_ENERGY))
+    } else {
+        Err(format!(
+            "energy must be a number from {MIN_ENERGY} to {MAX_ENERGY}, got {energy}"
+        ))
+    }
+}
+
+/// `?energy=` from the page address, if present and a number (clamped to the slider's range).
+pub fn energy_from_url() -> Option<f32> {
+    let window = web_sys::window()?;
+    let search = window.location().search().ok()?;
+    let params = web_sys::UrlSearchParams::new_with_str(&search).ok()?;
+    clamp_energy(params.get("energy")?.trim().parse().ok()?).ok()
+}
+
+/// Sets `?seed=` with the seed (no reload), so the gesture can be shared.
 pub fn write_seed_to_url(seed: u64) {
+    write_url_param("seed", &seed.to_string());
+}
+
+/// Replaces `?name=` in the address bar (no reload), so the gesture can be shared.
+fn write_url_param(name: &str, value: &str) {
     let Some(window) = web_sys::window() else {
         return;
     };
@@ -202,7 +244,7 @@ pub fn write_seed_to_url(seed: u64) {
     let Ok(url) = web_sys::Url::new(&href) else {
         return;
     };
-    url.search_params().set("seed", &seed.to_string());
+    url.search_params().set(name, value);
     if let Ok(history) = window.history() {
         let _ = history.replace_state_with_url(&wasm_bindgen::JsValue::NULL, "", Some(&url.href()));
     }

@@ -86,6 +86,7 @@ pub struct App {
     /// 0 = idle motion, 1 = the model's live motion (eased, so silence fades in and out).
     live_weight: f32,
     seed_edit: u64,
+    energy_edit: f32,
 }
 
 /// 36 rotation-vector numbers of joint rotations (the model's pose format).
@@ -209,7 +210,10 @@ impl App {
                 forced: url_param("generator"),
             });
         }
-        let seed_edit = shared.borrow().seed;
+        let (seed_edit, energy_edit) = {
+            let s = shared.borrow();
+            (s.seed, s.energy)
+        };
         actions::write_seed_to_url(seed_edit);
         Ok(Self {
             shared,
@@ -219,6 +223,7 @@ impl App {
             start_ms: now_ms(),
             live_weight: 0.0,
             seed_edit,
+            energy_edit,
         })
     }
 
@@ -446,6 +451,19 @@ impl App {
                 let sh = shared.clone();
                 spawn_local(async move {
                     let _ = actions::set_seed(&sh, seed).await;
+                });
+            }
+        });
+
+        // Energy: applied when the slider is let go (every drag step would regenerate).
+        ui.horizontal(|ui| {
+            ui.label("Energy");
+            let range = gesture_model::energy::MIN_ENERGY..=gesture_model::energy::MAX_ENERGY;
+            let response = ui.add(egui::Slider::new(&mut self.energy_edit, range).step_by(0.05));
+            if response.drag_stopped() || (response.changed() && !response.dragged()) {
+                let (sh, energy) = (shared.clone(), self.energy_edit);
+                spawn_local(async move {
+                    let _ = actions::set_energy(&sh, energy).await;
                 });
             }
         });

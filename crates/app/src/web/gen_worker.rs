@@ -30,6 +30,7 @@ use std::collections::HashMap;
 use std::rc::Rc;
 use std::sync::Arc;
 
+use gesture_model::energy::apply_energy;
 use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
 use gesture_model::manifest::Manifest;
 use gesture_model::skeleton::POSE_DIM;
@@ -79,6 +80,7 @@ impl Generators {
 struct FileJob {
     generation: u64,
     seed: u64,
+    energy: f32,
     features: Vec<[f32; 3]>,
 }
 
@@ -93,6 +95,8 @@ struct LiveInput {
     heard_s: f64,
     extractor: StreamingModelExtractor,
     synthesis: LiveSynthesis,
+    /// Gesture energy, applied to each shown frame before the smoother.
+    energy: f32,
     smoother: CausalSmoother<POSE_DIM>,
     /// Frames posted to the page so far.
     posted: usize,
@@ -108,6 +112,8 @@ impl LiveInput {
         if fresh.is_empty() {
             return;
         }
+        let mut fresh = fresh;
+        apply_energy(&mut fresh, self.energy);
         let poses: Vec<Pose> = fresh.iter().map(|p| self.smoother.push(p)).collect();
         let first_frame = self.posted;
         self.posted += poses.len();
@@ -265,6 +271,7 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
         ToWorker::File {
             generation,
             seed,
+            energy,
             features,
         } => {
             {
@@ -273,25 +280,28 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
                 i.file_job = Some(FileJob {
                     generation,
                     seed,
+                    energy,
                     features,
                 });
             }
             wake(inbox);
         }
-        ToWorker::Seed { seed } => {
+        ToWorker::Gesture { seed, energy } => {
             let mut i = inbox.borrow_mut();
             i.seed = seed;
             // A new seed applies from the next chunk on, without restarting the microphone.
             if let Some(live) = i.live.as_mut() {
                 live.synthesis.reseed(seed);
+                live.energy = energy;
             }
         }
         ToWorker::LiveStart {
             session,
             sample_rate_hz,
             seed,
+            energy,
             port,
-        } => live_start(inbox, session, sample_rate_hz, seed, port),
+        } => live_start(inbox, session, sample_rate_hz, (seed, energy), port),
         ToWorker::LiveStop => inbox.borrow_mut().live = None,
     }
 }
@@ -301,7 +311,7 @@ fn live_start(
     inbox: &Rc<RefCell<Inbox>>,
     session: u64,
     rate: u32,
-    seed: u64,
+    (seed, energy): (u64, f32),
     port: web_sys::MessagePort,
 ) {
     let mut i = inbox.borrow_mut();
@@ -356,6 +366,7 @@ fn live_start(
         heard_s: 0.0,
         extractor,
         synthesis: LiveSynthesis::new(manifest, seed, DEFAULT_LOOKAHEAD_FRAMES, every),
+        energy,
         smoother: CausalSmoother::new(DEFAULT_CUTOFF_HZ, MOTION_FPS as f32),
         posted: 0,
         runs: 0,
@@ -625,6 +636,7 @@ async fn file_step(
         sleep_ms(0).await;
     }
     let mut motion = synthesis.motion(0, 0, job.features.len());
+    apply_energy(&mut motion, job.energy);
     lowpass_frames(&mut motion, DEFAULT_CUTOFF_HZ, MOTION_FPS as f32);
     if inbox.borrow().file_generation == generation {
         post(FromWorker::Motion {

@@ -116,11 +116,12 @@ pub async fn start(shared: &Shared, ctx: &AudioContext, session: u64) -> Result<
         .map_err(|e| format!("connecting the microphone: {}", js_message(&e)))?;
     {
         let mut s = shared.borrow_mut();
-        let seed = s.seed;
+        let (seed, energy) = (s.seed, s.energy);
         s.post(ToWorker::LiveStart {
             session,
             sample_rate_hz: rate,
             seed,
+            energy,
             port: channel.port2(),
         });
     }

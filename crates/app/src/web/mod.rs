@@ -76,6 +76,7 @@ pub async fn start(
     let avatar = audio::fetch_bytes(&avatar_url).await.map_err(js_err)?;
     let seed = actions::seed_from_url().unwrap_or(1);
     let mut state = State::new(manifest, avatar, seed);
+    state.energy = actions::energy_from_url().unwrap_or(gesture_model::energy::DEFAULT_ENERGY);
     state.adapter = adapter_info;
     let shared: Shared = Rc::new(RefCell::new(state));
     let link = GenWorker::connect(worker, &shared);
@@ -192,6 +193,7 @@ pub fn status() -> Result<String, JsValue> {
         "live_motion_frames": live_frames,
         "live_chunk_seed": live_chunk_seed,
         "seed": s.seed,
+        "energy": s.energy,
         "chunks_generated": s.chunks_generated,
         "frames_rendered": s.frames_rendered,
         "last_generator_ms": s.last_generator_ms,
@@ -219,6 +221,15 @@ pub async fn set_seed(seed: f64) -> Result<(), JsValue> {
         )));
     }
     actions::set_seed(&shared()?, seed as u64)
+        .await
+        .map_err(js_err)
+}
+
+/// `window.gesticulate.setEnergy(x)`: gesture energy, clamped to 0.25-1.5; resolves when the
+/// file take's motion with it is ready.
+#[wasm_bindgen(js_name = setEnergy)]
+pub async fn set_energy(energy: f64) -> Result<(), JsValue> {
+    actions::set_energy(&shared()?, energy as f32)
         .await
         .map_err(js_err)
 }

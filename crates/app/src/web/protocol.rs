@@ -29,14 +29,17 @@ pub enum ToWorker {
     AnalysePiece { id: u64, samples: Float32Array },
     /// All of analysis `id`'s samples are there: analyse them into 20 fps model features.
     Analyse { id: u64, sample_rate_hz: u32 },
-    /// (Re)generate a file take's motion; supersedes every earlier file job.
+    /// (Re)generate a file take's motion with noise seed `seed` and gesture `energy`;
+    /// supersedes every earlier file job.
     File {
         generation: u64,
         seed: u64,
+        energy: f32,
         features: Vec<[f32; 3]>,
     },
-    /// The page's seed changed: live input uses it from its next chunk.
-    Seed { seed: u64 },
+    /// The page's seed or energy changed: live input takes the seed from its next chunk and
+    /// the energy from its next frame.
+    Gesture { seed: u64, energy: f32 },
     /// A microphone session starts (a new one restarts the live analysis).
     /// A microphone session starts: the worklet's samples come in on `port` (transferred), as
     /// `{samples, frame}` messages straight from the audio thread, not through the page.
@@ -44,6 +47,7 @@ pub enum ToWorker {
         session: u64,
         sample_rate_hz: u32,
         seed: u64,
+        energy: f32,
         port: web_sys::MessagePort,
     },
     /// The microphone stopped.
@@ -244,6 +248,10 @@ impl In<'_> {
     }
 }
 
+fn energy(value: f64) -> Result<f32, String> {
+    gesture_model::energy::check_energy(value as f32).map_err(|e| e.to_string())
+}
+
 fn rate(value: u64) -> Result<u32, String> {
     u32::try_from(value).map_err(|_| format!("sample rate {value} Hz is out of range"))
 }
@@ -257,7 +265,7 @@ impl ToWorker {
             ToWorker::AnalysePiece { .. } => "analyse_piece",
             ToWorker::Analyse { .. } => "analyse",
             ToWorker::File { .. } => "file",
-            ToWorker::Seed { .. } => "seed",
+            ToWorker::Gesture { .. } => "gesture",
             ToWorker::LiveStart { .. } => "live_start",
             ToWorker::LiveStop => "live_stop",
         }
@@ -285,21 +293,27 @@ impl ToWorker {
             ToWorker::File {
                 generation,
                 seed,
+                energy,
                 features,
             } => out
                 .u64("generation", generation)
                 .u64("seed", seed)
+                .f64("energy", energy.into())
                 .frames("features", &features),
-            ToWorker::Seed { seed } => out.u64("seed", seed),
+            ToWorker::Gesture { seed, energy } => {
+                out.u64("seed", seed).f64("energy", energy.into())
+            }
             ToWorker::LiveStart {
                 session,
                 sample_rate_hz,
                 seed,
+                energy,
                 port,
             } => out
                 .u64("session", session)
                 .u64("rate", sample_rate_hz.into())
                 .u64("seed", seed)
+                .f64("energy", energy.into())
                 .moved("port", &port, port.clone().into()),
             ToWorker::LiveStop => out,
         }
@@ -335,15 +349,18 @@ impl ToWorker {
             "file" => ToWorker::File {
                 generation: m.u64("generation")?,
                 seed: m.u64("seed")?,
+                energy: energy(m.f64("energy")?)?,
                 features: m.frames("features")?,
             },
-            "seed" => ToWorker::Seed {
+            "gesture" => ToWorker::Gesture {
                 seed: m.u64("seed")?,
+                energy: energy(m.f64("energy")?)?,
             },
             "live_start" => ToWorker::LiveStart {
                 session: m.u64("session")?,
                 sample_rate_hz: rate(m.u64("rate")?)?,
                 seed: m.u64("seed")?,
+                energy: energy(m.f64("energy")?)?,
                 port: m
                     .value("port")?
                     .dyn_into()

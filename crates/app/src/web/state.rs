@@ -162,6 +162,8 @@ pub struct State {
     /// The last error shown in the page (bad file, bad avatar, mic denied).
     pub error: Option<String>,
     pub seed: u64,
+    /// Gesture energy ([`gesture_model::energy`]), from `?energy=` or the slider.
+    pub energy: f32,
     pub chunks_generated: u64,
     pub frames_rendered: u64,
     pub last_generator_ms: f64,
@@ -219,6 +221,7 @@ impl State {
             notice: None,
             error: None,
             seed,
+            energy: gesture_model::energy::DEFAULT_ENERGY,
             chunks_generated: 0,
             frames_rendered: 0,
             last_generator_ms: 0.0,
@@ -262,6 +265,7 @@ impl State {
                 w.post(ToWorker::File {
                     generation: job.generation,
                     seed: job.seed,
+                    energy: self.energy,
                     features: take.features.clone(),
                 })
             }),
