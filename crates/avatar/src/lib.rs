@@ -14,6 +14,7 @@ pub mod camera;
 pub mod gpu;
 pub mod headless;
 pub mod load;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod mannequin;
 pub mod model;
 pub mod pose;

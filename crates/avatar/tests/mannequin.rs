@@ -21,7 +21,7 @@ fn regenerated_mannequin_is_a_valid_skinned_gltf() {
     let avatar = avatar::load_glb(&glb).expect("loads");
     assert!(avatar.warnings.is_empty(), "{:?}", avatar.warnings);
     let vertices = &avatar.primitives[0].vertices;
-    assert!(vertices.len() > 5_000, "{} vertices", vertices.len());
+    assert!(vertices.len() > 2_000, "{} vertices", vertices.len());
     for (i, v) in vertices.iter().enumerate() {
         let sum: f32 = v.weights.iter().sum();
         assert!((sum - 1.0).abs() < 1e-5, "vertex {i}: weights sum to {sum}");
@@ -44,7 +44,7 @@ fn regenerated_mannequin_is_a_valid_skinned_gltf() {
                     .any(|(&k, w)| k as usize == j && w > 0.5)
             })
             .count();
-        assert!(bound > 50, "{} drives only {bound} vertices", joint.name);
+        assert!(bound > 20, "{} drives only {bound} vertices", joint.name);
     }
     // A closed surface: every edge is shared by exactly two triangles (no seams, no holes).
     let mut edges = std::collections::HashMap::new();

@@ -3,8 +3,10 @@
 //! `cargo run -p avatar --bin make-mannequin`).
 //!
 //! No freely redistributable humanoid ships in a package registry, so the project makes its own.
-//! The shape is a signed distance field ([`body`]) meshed by surface nets ([`surface_nets`]);
-//! skin weights come from distances to the bones (up to 4 influences, summing to 1).
+//! The shape is a signed distance field ([`body`]) meshed by surface nets ([`surface_nets`]),
+//! then simplified where the surface is flat (meshoptimizer, within [`SIMPLIFY_ERROR_CM`]):
+//! software rasterisers, the browser's fallback, pay per triangle. Skin weights come from
+//! distances to the bones (up to 4 influences, summing to 1).
 //!
 //! The glTF joints are the 13 joints of the Takeuchi skeleton with its offsets (centimetres)
 //! unchanged, so the model's local rotations apply to them as they are. A parent node turns the
@@ -20,6 +22,10 @@ use glam::{Mat4, Quat, UVec3, Vec3};
 /// Grid spacing of the surface, in centimetres: fine enough for the thumb, small enough that
 /// the asset stays around a megabyte.
 pub const CELL_CM: f32 = 0.5;
+
+/// How far the simplified surface may stray from the meshed one, in centimetres: a tenth of
+/// the grid, invisible at any size the page draws.
+pub const SIMPLIFY_ERROR_CM: f32 = 0.05;
 
 /// The mannequin's mesh in the skeleton's frame (centimetres), with skin weights.
 #[derive(Debug, Clone)]
@@ -45,7 +51,7 @@ pub fn build_mesh() -> MannequinMesh {
         ),
     };
     // The torso's squashed cones change at most 1.4 cm per cm.
-    let iso = surface_nets::mesh(&grid, 1.5, &|p| body.sdf(p));
+    let iso = simplify(surface_nets::mesh(&grid, 1.5, &|p| body.sdf(p)));
     let bones = body.bones();
     let (joints, weights) = iso
         .positions
@@ -58,6 +64,51 @@ pub fn build_mesh() -> MannequinMesh {
         joints,
         weights,
         indices: iso.indices,
+    }
+}
+
+/// The surface with fewer triangles where it is flat (the kept vertices keep their positions
+/// and normals), its vertices renumbered in first-use order and its triangles in vertex-cache
+/// order.
+fn simplify(iso: surface_nets::IsoMesh) -> surface_nets::IsoMesh {
+    let bytes: Vec<u8> = iso
+        .positions
+        .iter()
+        .flat_map(|p| p.to_array())
+        .flat_map(f32::to_le_bytes)
+        .collect();
+    let Ok(adapter) = meshopt::VertexDataAdapter::new(&bytes, 12, 0) else {
+        return iso;
+    };
+    let indices = meshopt::simplify(
+        &iso.indices,
+        &adapter,
+        0,
+        SIMPLIFY_ERROR_CM,
+        meshopt::SimplifyOptions::ErrorAbsolute,
+        None,
+    );
+    let indices = meshopt::optimize_vertex_cache(&indices, iso.positions.len());
+    // Keep the vertices still used, in the order the triangles first use them.
+    let mut remap = vec![u32::MAX; iso.positions.len()];
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    let indices = indices
+        .iter()
+        .map(|&i| {
+            let slot = &mut remap[i as usize];
+            if *slot == u32::MAX {
+                *slot = positions.len() as u32;
+                positions.push(iso.positions[i as usize]);
+                normals.push(iso.normals[i as usize]);
+            }
+            *slot
+        })
+        .collect();
+    surface_nets::IsoMesh {
+        positions,
+        normals,
+        indices,
     }
 }
 
