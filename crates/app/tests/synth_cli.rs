@@ -175,7 +175,7 @@ fn bad_arguments_are_errors() {
         out.to_str().expect("utf-8"),
     ]);
     assert!(!result.status.success());
-    assert!(String::from_utf8_lossy(&result.stderr).contains(".csv, .json or .bvh"));
+    assert!(String::from_utf8_lossy(&result.stderr).contains(".csv, .json, .bvh or .glb"));
     let csv = dir.join("x.csv");
     let result = gesticulate(&[
         "synth",
@@ -235,4 +235,58 @@ fn energy_zero_is_the_rest_pose_and_bad_energies_are_refused() {
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert!(stderr.contains("energy"), "{stderr}");
     }
+}
+
+#[test]
+fn glb_output_is_the_avatar_with_the_take_as_a_clip() {
+    let Some(wav) = speech("arctic_a0009.wav") else {
+        return;
+    };
+    let dir = temp_dir("synth", "glb");
+    let (glb, csv) = (dir.join("take.glb"), dir.join("take.csv"));
+    synth(&wav, &glb, &["--seed", "3", "--cpu"]);
+    synth(&wav, &csv, &["--seed", "3", "--cpu"]);
+    let rows = read_csv(&csv);
+    let bytes = std::fs::read(&glb).expect("glb written");
+    let (document, _, _) = gltf::import_slice(&bytes).expect("valid glTF");
+    let clip = document.animations().next().expect("a clip");
+    assert_eq!(clip.name(), Some("arctic_a0009 seed 3"));
+    let sampler = clip.samplers().next().expect("a sampler");
+    assert_eq!(
+        sampler.input().count(),
+        rows.len(),
+        "a key per motion frame"
+    );
+    assert!(
+        clip.channels().count() >= 12,
+        "every mapped bone is animated"
+    );
+    // Another avatar, and a text file that is not one.
+    if let Some(suit) = support::shared_asset("avatars/quaternius_male_suit.glb") {
+        let out = dir.join("suit.glb");
+        synth(
+            &wav,
+            &out,
+            &["--cpu", "--avatar", suit.to_str().expect("utf-8")],
+        );
+        let (document, _, _) =
+            gltf::import_slice(std::fs::read(&out).expect("written")).expect("valid glTF");
+        // Its own clips stay beside the take's.
+        assert!(document.animations().count() > 1);
+        assert!(document
+            .animations()
+            .any(|a| a.name() == Some("arctic_a0009 seed 0")));
+    }
+    let bad = dir.join("bad.glb");
+    std::fs::write(&bad, "not an avatar").expect("write");
+    let result = gesticulate(&[
+        "synth",
+        wav.to_str().expect("utf-8"),
+        "--out",
+        glb.to_str().expect("utf-8"),
+        "--avatar",
+        bad.to_str().expect("utf-8"),
+    ]);
+    assert!(!result.status.success());
+    assert!(String::from_utf8_lossy(&result.stderr).contains("bad.glb"));
 }

@@ -7,10 +7,12 @@
 //! - [`pose`]: 36-D poses to joint rotations, motion sampled by slerp, the rest pose of silence
 //!   (arms at the sides) and the T-pose, named test poses;
 //! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu;
+//! - [`export`]: a take as an animated glTF binary (the avatar's file plus a clip);
 //! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets, and
 //!   [`headless::rest_view`], the framing of the rest pose with room for gestures.
 
 pub mod camera;
+pub mod export;
 pub mod gpu;
 pub mod headless;
 pub mod load;

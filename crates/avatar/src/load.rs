@@ -102,6 +102,7 @@ fn convert(
         let (t, r, s) = node.transform().decomposed();
         nodes.push(Node {
             name: name_or(node.name(), format!("node{}", node.index())),
+            gltf_index: node.index(),
             parent,
             rest: Transform {
                 translation: Vec3::from_array(t),

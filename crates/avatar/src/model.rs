@@ -11,6 +11,8 @@ use glam::{Mat4, Quat, Vec3};
 #[derive(Debug, Clone, PartialEq)]
 pub struct Node {
     pub name: String,
+    /// The node's index in the glTF file (the loader orders nodes parents first).
+    pub gltf_index: usize,
     pub parent: Option<usize>,
     /// Rest (default) local transform.
     pub rest: Transform,

@@ -416,6 +416,14 @@ impl Retarget {
         locals
     }
 
+    /// The avatar nodes the model's joints drive, in node order (each once).
+    pub fn driven_nodes(&self) -> Vec<usize> {
+        let mut nodes: Vec<usize> = self.map.iter().flatten().copied().collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        nodes
+    }
+
     /// Names of the avatar bones each model joint drives (for messages).
     pub fn describe(&self, avatar: &Avatar) -> String {
         MODEL_JOINTS

@@ -104,16 +104,33 @@ impl Clip {
 }
 
 fn load_avatar(args: &RenderArgs) -> Result<(Avatar, Retarget)> {
-    let avatar = match &args.avatar {
+    let (avatar, retarget, _) =
+        avatar_and_retarget(args.avatar.as_deref(), args.mapping.as_deref())?;
+    Ok((avatar, retarget))
+}
+
+/// The avatar file at `avatar` (or the bundled mannequin), retargeted by bone names or by the
+/// mapping file at `mapping`; with the file's bytes when it is a glTF binary.
+pub fn avatar_and_retarget(
+    avatar: Option<&Path>,
+    mapping: Option<&Path>,
+) -> Result<(Avatar, Retarget, Option<Vec<u8>>)> {
+    let (avatar, bytes) = match avatar {
         Some(path) => {
-            avatar::load_file(path).with_context(|| format!("loading avatar {}", path.display()))?
+            let loaded = avatar::load_file(path)
+                .with_context(|| format!("loading avatar {}", path.display()))?;
+            let bytes = std::fs::read(path).ok().filter(|b| b.starts_with(b"glTF"));
+            (loaded, bytes)
         }
-        None => avatar::load_glb(avatar::MANNEQUIN_GLB).context("loading the bundled mannequin")?,
+        None => (
+            avatar::load_glb(avatar::MANNEQUIN_GLB).context("loading the bundled mannequin")?,
+            Some(avatar::MANNEQUIN_GLB.to_vec()),
+        ),
     };
     for warning in &avatar.warnings {
         eprintln!("gesticulate: avatar: {warning}");
     }
-    let mapping = match &args.mapping {
+    let mapping = match mapping {
         Some(path) => Some(
             std::fs::read_to_string(path)
                 .with_context(|| format!("reading mapping file {}", path.display()))?,
@@ -122,7 +139,7 @@ fn load_avatar(args: &RenderArgs) -> Result<(Avatar, Retarget)> {
     };
     let retarget = Retarget::new(&avatar, mapping.as_deref()).context("retargeting the avatar")?;
     eprintln!("gesticulate: bones: {}", retarget.describe(&avatar));
-    Ok((avatar, retarget))
+    Ok((avatar, retarget, bytes))
 }
 
 fn write_png(path: &Path, image: &Image) -> Result<()> {

@@ -8,7 +8,7 @@ use gesture_gpu::{headless_device, GpuGenerator};
 use gesture_model::filter::DEFAULT_CUTOFF_HZ;
 use gesture_model::skeleton::MODEL_JOINTS;
 use gesture_model::synth::{synthesize, Pose, PostProcess, Smoothing};
-use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, MOTION_FPS};
 use prosody::ProsodyConfig;
 
 /// Longest input accepted, in seconds.
@@ -24,7 +24,8 @@ const MAX_INPUT_S: f64 = 3600.0;
 pub struct SynthArgs {
     /// Input WAV file.
     pub input: PathBuf,
-    /// Output file: `.csv`, `.json` or `.bvh`.
+    /// Output file: `.csv`, `.json`, `.bvh`, or `.glb` (the avatar with the motion as an
+    /// animation clip).
     #[arg(long, short)]
     pub out: PathBuf,
     /// Noise seed: each seed is a different, equally plausible gesture.
@@ -42,6 +43,12 @@ pub struct SynthArgs {
     /// Cut-off of the zero-phase low-pass in Hz; 0 disables smoothing.
     #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
     pub cutoff_hz: f32,
+    /// Avatar for `.glb` output (a `.glb` or `.vrm` file); default: the bundled mannequin.
+    #[arg(long)]
+    pub avatar: Option<PathBuf>,
+    /// Bone mapping file for `--avatar` (as for `render --mapping`).
+    #[arg(long)]
+    pub mapping: Option<PathBuf>,
     /// Gesture energy: each joint's rotation scaled away from the rest pose (0 = rest pose,
     /// 1 = the model's motion, up to 2; the page's slider spans 0.25-1.5).
     #[arg(long, default_value_t = gesture_model::energy::DEFAULT_ENERGY)]
@@ -54,6 +61,8 @@ enum Format {
     Csv,
     Json,
     Bvh,
+    /// The avatar with the motion as an animation clip.
+    Glb,
 }
 
 fn format_of(path: &Path) -> Result<Format> {
@@ -65,8 +74,9 @@ fn format_of(path: &Path) -> Result<Format> {
         Some("csv") => Ok(Format::Csv),
         Some("json") => Ok(Format::Json),
         Some("bvh") => Ok(Format::Bvh),
+        Some("glb") => Ok(Format::Glb),
         _ => bail!(
-            "--out {}: the extension must be .csv, .json or .bvh",
+            "--out {}: the extension must be .csv, .json, .bvh or .glb",
             path.display()
         ),
     }
@@ -156,6 +166,20 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     }
     let energy = gesture_model::energy::check_energy(args.energy)
         .map_err(|e| anyhow::anyhow!("--energy: {e}"))?;
+    // The avatar first, so that a bad one is reported before the generation.
+    let avatar = if format == Format::Glb {
+        let (avatar, retarget, bytes) =
+            super::render::avatar_and_retarget(args.avatar.as_deref(), args.mapping.as_deref())?;
+        let bytes = bytes.context(
+            "--avatar: .glb output needs a glTF binary avatar (.glb or .vrm), not a .gltf",
+        )?;
+        Some((avatar, retarget, bytes))
+    } else {
+        if args.avatar.is_some() || args.mapping.is_some() {
+            eprintln!("gesticulate: --avatar and --mapping only matter for .glb output");
+        }
+        None
+    };
     let model = load_model(args.model.as_deref())?;
     let features = wav_features(&args.input)?;
     let (mut generator, backend) = generator(
@@ -181,12 +205,25 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     .context("generating motion")?;
     let motion = motions.pop().unwrap_or_default();
     let elapsed_s = start.elapsed().as_secs_f64();
-    let text = match format {
-        Format::Csv => to_csv(&motion),
-        Format::Json => to_json(&motion, args.seed, &model)?,
-        Format::Bvh => gesture_model::bvh::write_motion(&motion, 20.0),
+    let bytes = match (format, avatar) {
+        (Format::Csv, _) => to_csv(&motion).into_bytes(),
+        (Format::Json, _) => to_json(&motion, args.seed, &model)?.into_bytes(),
+        (Format::Bvh, _) => gesture_model::bvh::write_motion(&motion, 20.0).into_bytes(),
+        (Format::Glb, Some((avatar, retarget, glb))) => {
+            let clip = format!("{} seed {}", stem(&args.input), args.seed);
+            avatar::export::animated_glb(
+                &glb,
+                &avatar,
+                &retarget,
+                &motion,
+                MOTION_FPS as f32,
+                &clip,
+            )
+            .context("writing the animated glTF")?
+        }
+        (Format::Glb, None) => bail!("no avatar for .glb output"),
     };
-    super::write_output(&args.out.to_string_lossy(), text.as_bytes())?;
+    super::write_output(&args.out.to_string_lossy(), &bytes)?;
     eprintln!(
         "{}: {} frames ({:.2} s) with seed {} on the {backend} in {elapsed_s:.3} s",
         args.out.display(),
@@ -195,6 +232,12 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         args.seed
     );
     Ok(())
+}
+
+/// The file name of `path` without its extension (for the clip's name).
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or_else(|| "take".to_string(), |s| s.to_string_lossy().into_owned())
 }
 
 /// Column names of the CSV output after `time_s`.

@@ -13,14 +13,19 @@ pub fn gesticulate(args: &[&str]) -> Output {
 
 /// A clip from `../shared/data/speech`, or `None` (with a message) when the assets are absent.
 pub fn speech(name: &str) -> Option<PathBuf> {
+    shared_asset(&format!("speech/{name}"))
+}
+
+/// `../shared/data/<relative>`, or `None` (with a message) when the assets are absent.
+pub fn shared_asset(relative: &str) -> Option<PathBuf> {
     let data = std::env::var_os("GESTICULATE_DATA_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    let path = data.join("speech").join(name);
+    let path = data.join(relative);
     if path.is_file() {
         Some(path)
     } else {
-        eprintln!("skipping: shared test asset speech/{name} is absent");
+        eprintln!("skipping: shared test asset {relative} is absent");
         None
     }
 }
