@@ -65,6 +65,7 @@ async function main() {
     poseAt: async (t) => Array.from(wasm.poseAt(t)),
     seek: async (t) => wasm.seek(t),
     exportBvh: async () => wasm.exportBvh(),
+    exportGlb: async () => wasm.exportGlb(),
     exportWav: async () => wasm.exportWav(),
   };
   window.dispatchEvent(new Event('gesticulate-ready'));

@@ -179,6 +179,24 @@ test('file: load, seeds, formats, BVH export', { skip: (!hasDist() && 'web/dist 
       console.log('# trainer/.venv missing: BVH export checked for its header only');
     }
 
+    // glTF export: the avatar with the take as a clip, a key per motion frame.
+    const [glbDownload, glbSize] = await Promise.all([
+      page.waitForEvent('download'),
+      page.evaluate(() => window.gesticulate.exportGlb()),
+    ]);
+    assert.match(glbDownload.suggestedFilename(), /-seed5\.glb$/);
+    const glbPath = path.join(ARTIFACTS, 'take.glb');
+    await glbDownload.saveAs(glbPath);
+    const glb = fs.readFileSync(glbPath);
+    assert.equal(glb.length, glbSize);
+    assert.equal(glb.readUInt32LE(0), 0x46546c67, 'a glTF binary');
+    const gltfJson = JSON.parse(glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8'));
+    const clip = gltfJson.animations.at(-1);
+    assert.match(clip.name, /seed 5$/);
+    assert.ok(clip.channels.length >= 12, `${clip.channels.length} animated bones`);
+    const keys = gltfJson.accessors[clip.samplers[0].input];
+    assert.equal(keys.count, s.take.frames, 'a key per motion frame');
+
     // Other formats through decodeAudioData.
     for (const ext of soxEncodings(dataFile(SPEECH))) {
       await page.evaluate((u) => window.gesticulate.loadAudio(u), `__gen/speech.${ext}`);

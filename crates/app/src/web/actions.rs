@@ -322,6 +322,34 @@ pub fn export_bvh(shared: &Shared) -> Result<String, String> {
     Ok(text)
 }
 
+/// Downloads the take as the avatar on screen with the motion as an animation clip (`.glb`);
+/// returns the file's size in bytes.
+pub fn export_glb(shared: &Shared) -> Result<usize, String> {
+    let (name, motion) = current_motion(shared)
+        .ok_or("no motion to export yet: load audio or start the microphone")?;
+    let (file, seed) = {
+        let s = shared.borrow();
+        (s.avatar_file.clone().ok_or("no avatar loaded")?, s.seed)
+    };
+    let stem = name.rsplit_once('.').map_or(name.as_str(), |(s, _)| s);
+    let clip = format!("{stem} seed {seed}");
+    let bytes = avatar::export::animated_glb(
+        &file.bytes,
+        &file.avatar,
+        &file.retarget,
+        &motion,
+        MOTION_FPS as f32,
+        &clip,
+    )
+    .map_err(|e| format!("exporting glTF: {e}"))?;
+    download(
+        &bytes,
+        &format!("{stem}-seed{seed}.glb"),
+        "model/gltf-binary",
+    )?;
+    Ok(bytes.len())
+}
+
 /// Downloads the file take's audio as 16-bit WAV.
 pub fn export_wav(shared: &Shared) -> Result<(), String> {
     let (bytes, name) = {

@@ -193,7 +193,10 @@ impl App {
                 s.gpu_skinning,
                 s.msaa_samples,
             ) {
-                Ok(sc) => scene = Some(sc),
+                Ok(sc) => {
+                    s.avatar_file = Some(sc.file());
+                    scene = Some(sc);
+                }
                 Err(e) => s.error = Some(e),
             }
             if !webgpu {
@@ -289,8 +292,11 @@ impl App {
             let s = self.shared.borrow();
             (s.gpu_skinning, s.msaa_samples)
         };
-        let outcome = Scene::load(&rs.device, &rs.queue, &bytes, &name, compute, samples)
-            .map(|scene| self.scene = Some(scene));
+        let outcome =
+            Scene::load(&rs.device, &rs.queue, &bytes, &name, compute, samples).map(|scene| {
+                self.shared.borrow_mut().avatar_file = Some(scene.file());
+                self.scene = Some(scene);
+            });
         let mut s = self.shared.borrow_mut();
         match &outcome {
             Ok(()) => {
@@ -490,6 +496,11 @@ impl App {
         ui.horizontal(|ui| {
             if ui.button("Download BVH").clicked() {
                 if let Err(e) = actions::export_bvh(&shared) {
+                    shared.borrow_mut().error = Some(e);
+                }
+            }
+            if ui.button("Download glTF").clicked() {
+                if let Err(e) = actions::export_glb(&shared) {
                     shared.borrow_mut().error = Some(e);
                 }
             }

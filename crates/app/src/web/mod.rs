@@ -325,6 +325,15 @@ pub fn export_bvh() -> Result<String, JsValue> {
     actions::export_bvh(&shared()?).map_err(js_err)
 }
 
+/// `window.gesticulate.exportGlb()`: downloads the take as an animated `.glb` (the avatar on
+/// screen with the motion as a clip) and returns its size in bytes.
+#[wasm_bindgen(js_name = exportGlb)]
+pub fn export_glb() -> Result<f64, JsValue> {
+    actions::export_glb(&shared()?)
+        .map(|n| n as f64)
+        .map_err(js_err)
+}
+
 /// `window.gesticulate.exportWav()`: downloads the file take's audio as WAV.
 #[wasm_bindgen(js_name = exportWav)]
 pub fn export_wav() -> Result<(), JsValue> {

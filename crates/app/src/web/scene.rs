@@ -7,6 +7,8 @@
 //! format (`Rgba8UnormSrgb`). Without compute shaders (WebGL2) the avatar is skinned on the
 //! CPU instead ([`super::scene_cpu`]).
 
+use std::rc::Rc;
+
 use avatar::camera::View;
 use avatar::gpu::AvatarRenderer;
 use avatar::pose::JointRotations;
@@ -35,10 +37,17 @@ struct Target {
     picture: Picture,
 }
 
+/// An avatar file as loaded: its bytes (for the animated glTF export), the avatar and its
+/// retargeting.
+pub struct AvatarFile {
+    pub bytes: Vec<u8>,
+    pub avatar: Avatar,
+    pub retarget: Retarget,
+}
+
 /// One loaded avatar: geometry on the GPU, its retargeting and framing.
 pub struct Scene {
-    avatar: Avatar,
-    retarget: Retarget,
+    file: Rc<AvatarFile>,
     renderer: Draw,
     /// Camera for the current aspect ratio (recomputed when the aspect changes).
     view: Option<(f32, View)>,
@@ -73,12 +82,20 @@ impl Scene {
             ))
         };
         Ok(Self {
-            avatar,
-            retarget,
+            file: Rc::new(AvatarFile {
+                bytes: glb.to_vec(),
+                avatar,
+                retarget,
+            }),
             renderer,
             view: None,
             target: None,
         })
+    }
+
+    /// The avatar file shown (shared with the exports).
+    pub fn file(&self) -> Rc<AvatarFile> {
+        self.file.clone()
     }
 
     /// Skins and draws the avatar in `rotations` at `width_px` x `height_px` and returns the
@@ -99,7 +116,7 @@ impl Scene {
         let view = match self.view {
             Some((a, v)) if (a - aspect).abs() < 1e-3 => v,
             _ => {
-                let v = avatar::headless::rest_view(&self.avatar, &self.retarget, aspect);
+                let v = avatar::headless::rest_view(&self.file.avatar, &self.file.retarget, aspect);
                 self.view = Some((aspect, v));
                 v
             }
@@ -110,9 +127,9 @@ impl Scene {
         let Some(target) = self.target.as_ref() else {
             return Err("no render target".to_string());
         };
-        let locals = self.retarget.pose(&self.avatar, rotations);
-        let world = self.avatar.world_matrices(&locals);
-        let palette = self.avatar.palette_matrices(&world);
+        let locals = self.file.retarget.pose(&self.file.avatar, rotations);
+        let world = self.file.avatar.world_matrices(&locals);
+        let palette = self.file.avatar.palette_matrices(&world);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("avatar frame"),
         });
@@ -130,7 +147,7 @@ impl Scene {
                 &mut encoder,
                 &target.view,
                 (w, h),
-                &self.avatar,
+                &self.file.avatar,
                 &palette,
                 &view,
             ),

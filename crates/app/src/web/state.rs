@@ -155,6 +155,8 @@ pub struct State {
     pub view_rect: [f32; 4],
     /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
     pub gpu_skinning: bool,
+    /// The avatar file on screen, for the animated glTF export.
+    pub avatar_file: Option<std::rc::Rc<super::scene::AvatarFile>>,
     /// Samples per pixel of the avatar's picture (1 or 4).
     pub msaa_samples: u32,
     pub generator_kind: GeneratorKind,
@@ -217,6 +219,7 @@ impl State {
             view_rect: [0.0; 4],
             gpu_skinning: false,
             msaa_samples: avatar::gpu::MSAA_SAMPLES,
+            avatar_file: None,
             generator_kind: GeneratorKind::Cpu,
             notice: None,
             error: None,
