@@ -96,6 +96,23 @@ test('page, avatar, bad inputs (WebGPU)', { skip: !hasDist() && 'web/dist missin
       console.log('# ../shared/data/avatars/quaternius_male_suit.glb missing: avatar drop not tested');
     }
 
+    // A VRM 0.x avatar whose bones are named "Left elbow" and so on: mapped through its
+    // humanoid extension, and the page says so.
+    if (dataFile('avatars/cryptovoxels.vrm')) {
+      await page.evaluate(() => window.gesticulate.loadAvatar('__data/avatars/cryptovoxels.vrm'));
+      s = await status(page);
+      assert.equal(s.avatar, 'cryptovoxels.vrm');
+      assert.match(s.avatar_mapping, /^VRM 0\.x humanoid; all 12 model joints mapped/);
+      const png4 = await page.screenshot({ path: path.join(ARTIFACTS, 'page-vrm.png') });
+      const fg4 = await foregroundFraction(page, png4, avatarRect(s));
+      assert.ok(fg4 > 0.05, `the VRM avatar is drawn (foreground ${fg4})`);
+      await page.evaluate(() => window.gesticulate.resetAvatar());
+      s = await status(page);
+      assert.match(s.avatar_mapping, /^bone names/);
+    } else {
+      console.log('# ../shared/data/avatars/cryptovoxels.vrm missing: VRM not tested');
+    }
+
     // Still animating afterwards.
     const before = s.frames_rendered;
     await page.waitForTimeout(3000);

@@ -9,23 +9,19 @@
 use glam::Quat;
 use serde_json::{json, Value};
 
+use crate::glb::{join_glb, split_glb, GlbError};
 use crate::model::Avatar;
 use crate::retarget::Retarget;
 use gesture_model::synth::{pose_quaternions, Pose};
 
-const GLB_MAGIC: u32 = 0x4654_6C67;
-const CHUNK_JSON: u32 = 0x4E4F_534A;
-const CHUNK_BIN: u32 = 0x004E_4942;
 /// glTF's accessor component type for f32.
 const FLOAT: u32 = 5126;
 
 /// Why a take could not be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error("the avatar is not a glTF binary: {0}")]
-    NotGlb(String),
-    #[error("the avatar's JSON chunk does not parse: {0}")]
-    Json(#[from] serde_json::Error),
+    #[error("the avatar file: {0}")]
+    Glb(#[from] GlbError),
     #[error("the avatar's first buffer is an external file ({0}); only self-contained .glb avatars can be exported")]
     ExternalBuffer(String),
     #[error("the motion is empty")]
@@ -34,8 +30,6 @@ pub enum ExportError {
     BadFrame(usize),
     #[error("the frame rate {0} is not a positive number")]
     BadFrameRate(f32),
-    #[error("the export would exceed the glTF binary's 4 GiB limit")]
-    TooLarge,
 }
 
 /// The avatar file `glb` (the bytes `avatar` was loaded from, mapped by `retarget`) with
@@ -54,7 +48,16 @@ pub fn animated_glb(
     if !(fps.is_finite() && fps > 0.0) {
         return Err(ExportError::BadFrameRate(fps));
     }
-    let (mut doc, mut bin) = split_glb(glb)?;
+    let (mut doc, bin) = split_glb(glb)?;
+    if let Some(uri) = doc["buffers"][0]["uri"].as_str() {
+        let shown: String = uri.chars().take(40).collect();
+        return Err(ExportError::ExternalBuffer(shown));
+    }
+    let mut bin = bin.to_vec();
+    // The buffer may be shorter than its chunk (padding); keys go after the buffer's end.
+    if let Some(length) = doc["buffers"][0]["byteLength"].as_u64() {
+        bin.truncate(length as usize);
+    }
     // The nodes the clip drives, and each one's rotation per frame.
     let driven = retarget.driven_nodes();
     let mut keys: Vec<Vec<Quat>> = vec![Vec::with_capacity(motion.len()); driven.len()];
@@ -129,7 +132,7 @@ pub fn animated_glb(
         Some(buffer) => buffer["byteLength"] = json!(bin.len()),
         None => buffers.push(json!({ "byteLength": bin.len() })),
     }
-    join_glb(&doc, &bin)
+    Ok(join_glb(&doc, &bin)?)
 }
 
 /// Appends `value` to the top-level array `key` (made if missing); returns its index.
@@ -139,80 +142,11 @@ fn push(doc: &mut Value, key: &str, value: Value) -> usize {
     array.len() - 1
 }
 
-/// The top-level array `key` of `doc` (an object, checked by [`split_glb`]), made if missing.
+/// The top-level array `key` of `doc` (an object, as [`split_glb`] checks), made if missing.
 fn array_mut<'a>(doc: &'a mut Value, key: &str) -> &'a mut Vec<Value> {
     let slot = &mut doc[key];
     if !slot.is_array() {
         *slot = Value::Array(Vec::new());
     }
     slot.as_array_mut().expect("made an array above")
-}
-
-fn read_u32(bytes: &[u8], at: usize) -> Option<u32> {
-    bytes
-        .get(at..at + 4)
-        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-}
-
-/// The JSON document and the binary chunk of a glTF binary (an empty one if it has none).
-fn split_glb(glb: &[u8]) -> Result<(Value, Vec<u8>), ExportError> {
-    let bad = |why: &str| ExportError::NotGlb(why.to_string());
-    if read_u32(glb, 0) != Some(GLB_MAGIC) {
-        return Err(bad("no glTF magic"));
-    }
-    let total = read_u32(glb, 8).ok_or_else(|| bad("truncated header"))? as usize;
-    let end = total.min(glb.len());
-    let (mut json_chunk, mut bin_chunk) = (None, None);
-    let mut at = 12;
-    while at + 8 <= end {
-        let length = read_u32(glb, at).ok_or_else(|| bad("truncated chunk"))? as usize;
-        let kind = read_u32(glb, at + 4).ok_or_else(|| bad("truncated chunk"))?;
-        let data = glb
-            .get(at + 8..at + 8 + length)
-            .ok_or_else(|| bad("a chunk runs past the end of the file"))?;
-        match kind {
-            CHUNK_JSON if json_chunk.is_none() => json_chunk = Some(data),
-            CHUNK_BIN if bin_chunk.is_none() => bin_chunk = Some(data),
-            _ => {}
-        }
-        at += 8 + length;
-    }
-    let doc: Value = serde_json::from_slice(json_chunk.ok_or_else(|| bad("no JSON chunk"))?)?;
-    if !doc.is_object() {
-        return Err(bad("its JSON is not an object"));
-    }
-    if let Some(uri) = doc["buffers"][0]["uri"].as_str() {
-        let shown: String = uri.chars().take(40).collect();
-        return Err(ExportError::ExternalBuffer(shown));
-    }
-    let mut bin = bin_chunk.unwrap_or_default().to_vec();
-    // The buffer may be shorter than its chunk (padding); keys go after the buffer's end.
-    if let Some(length) = doc["buffers"][0]["byteLength"].as_u64() {
-        bin.truncate(length as usize);
-    }
-    Ok((doc, bin))
-}
-
-/// A glTF binary of `doc` and `bin`, both chunks padded to four bytes.
-fn join_glb(doc: &Value, bin: &[u8]) -> Result<Vec<u8>, ExportError> {
-    let mut json_bytes = serde_json::to_vec(doc)?;
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let total32 = u32::try_from(total).map_err(|_| ExportError::TooLarge)?;
-    let mut out = Vec::with_capacity(total);
-    for word in [GLB_MAGIC, 2, total32, json_bytes.len() as u32, CHUNK_JSON] {
-        out.extend_from_slice(&word.to_le_bytes());
-    }
-    out.extend_from_slice(&json_bytes);
-    for word in [bin.len() as u32, CHUNK_BIN] {
-        out.extend_from_slice(&word.to_le_bytes());
-    }
-    out.extend_from_slice(&bin);
-    Ok(out)
 }

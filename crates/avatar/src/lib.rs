@@ -13,8 +13,10 @@
 
 pub mod camera;
 pub mod export;
+pub mod glb;
 pub mod gpu;
 pub mod headless;
+pub mod humanoid;
 pub mod load;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod mannequin;

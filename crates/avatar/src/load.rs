@@ -51,13 +51,16 @@ pub fn load_file(path: &Path) -> Result<Avatar, LoadError> {
         return load_glb(&bytes);
     }
     let (document, buffers, images) = gltf::import(path)?;
-    convert(&document, &buffers, &images)
+    Ok(with_humanoid(
+        convert(&document, &buffers, &images)?,
+        &bytes,
+    ))
 }
 
 /// Loads an avatar from the bytes of a `.glb` (or a self-contained `.gltf`).
 pub fn load_glb(bytes: &[u8]) -> Result<Avatar, LoadError> {
     let (document, buffers, images) = gltf::import_slice(bytes)?;
-    convert(&document, &buffers, &images)
+    Ok(with_humanoid(convert(&document, &buffers, &images)?, bytes))
 }
 
 fn name_or(name: Option<&str>, fallback: String) -> String {
@@ -263,7 +266,40 @@ fn convert(
         materials,
         textures,
         warnings,
+        humanoid: None,
     })
+}
+
+/// Adds the VRM humanoid map of the file `bytes` (a glTF binary or JSON) to `avatar`, with
+/// its node indices turned into the avatar's; bones that name no node are left out.
+fn with_humanoid(mut avatar: Avatar, bytes: &[u8]) -> Avatar {
+    let doc = if bytes.starts_with(b"glTF") {
+        crate::glb::split_glb(bytes).ok().map(|(doc, _)| doc)
+    } else {
+        serde_json::from_slice(bytes).ok()
+    };
+    let Some(humanoid) = doc
+        .as_ref()
+        .and_then(crate::humanoid::Humanoid::from_gltf_json)
+    else {
+        return avatar;
+    };
+    let bones = humanoid
+        .bones
+        .iter()
+        .filter_map(|(name, file_node)| {
+            let node = avatar
+                .nodes
+                .iter()
+                .position(|n| n.gltf_index == *file_node)?;
+            Some((name.clone(), node))
+        })
+        .collect();
+    avatar.humanoid = Some(crate::humanoid::Humanoid {
+        version: humanoid.version,
+        bones,
+    });
+    avatar
 }
 
 /// How a mesh node's vertices reach the palette.

@@ -105,6 +105,8 @@ pub struct Avatar {
     pub textures: Vec<Texture>,
     /// Things the loader fixed or left out (e.g. influences beyond four renormalised).
     pub warnings: Vec<String>,
+    /// The file's VRM humanoid map, with node indices of this avatar (not of the file).
+    pub humanoid: Option<crate::humanoid::Humanoid>,
 }
 
 impl Avatar {

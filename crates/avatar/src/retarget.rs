@@ -1,6 +1,7 @@
 //! Retargeting the model's 12 joints (Takeuchi skeleton) onto an avatar's skeleton.
 //!
-//! 1. A name map finds the avatar bone for each model joint. It recognises Mixamo
+//! 1. A VRM file's humanoid map (the `VRM` or `VRMC_vrm` extension, [`crate::humanoid`])
+//!    names the bone for each model joint; without one a name map finds them. It recognises Mixamo
 //!    (`mixamorig:LeftArm`), Quaternius (`Abdomen`, `Torso`, `UpperArm.L`), GENEA (`b_spine0`,
 //!    `b_l_arm`), VRM humanoid (`leftUpperArm`), Unreal (`spine_01`, `clavicle_l`, `upperarm_l`)
 //!    and CMU-style names, and a small mapping file (`ModelJoint = avatar bone`, one a line, `#`
@@ -18,6 +19,7 @@ use glam::{Mat3, Quat, Vec3};
 
 use gesture_model::skeleton::{rest_positions_cm, JOINT_COUNT, MODEL_JOINTS, SKELETON};
 
+use crate::humanoid::{VrmVersion, MODEL_JOINT_BONES};
 use crate::model::{Avatar, Transform};
 
 /// Why a retargeting could not be set up.
@@ -31,11 +33,33 @@ pub enum RetargetError {
     MissingBones { what: String, mapped: String },
 }
 
+/// Where the bone map came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapSource {
+    /// The file's VRM humanoid map.
+    Humanoid(VrmVersion),
+    /// Bone names.
+    Names,
+}
+
+impl MapSource {
+    pub fn label(self) -> &'static str {
+        match self {
+            MapSource::Humanoid(v) => v.label(),
+            MapSource::Names => "bone names",
+        }
+    }
+}
+
 /// The model joint each avatar bone plays, and how to turn model poses into avatar poses.
 #[derive(Debug, Clone)]
 pub struct Retarget {
     /// For each model joint, the avatar node it drives.
     pub map: [Option<usize>; JOINT_COUNT],
+    /// How `map` was found (before a mapping file's overrides, see `overridden`).
+    pub source: MapSource,
+    /// Whether a mapping file changed the map.
+    pub overridden: bool,
     /// Model frame -> avatar frame.
     pub frame: Quat,
     /// Per model joint: the world-space rest correction of its avatar bone.
@@ -267,10 +291,23 @@ fn arc(from: Vec3, to: Vec3) -> Quat {
 }
 
 impl Retarget {
-    /// Sets up retargeting with the default name map, overridden by `mapping` (a mapping
-    /// file's text) when given.
+    /// Sets up retargeting with the file's VRM humanoid map where it has one, else the
+    /// default name map, overridden by `mapping` (a mapping file's text) when given.
     pub fn new(avatar: &Avatar, mapping: Option<&str>) -> Result<Self, RetargetError> {
-        let (mut map, hips) = name_map(avatar);
+        let (mut map, hips, source) = match &avatar.humanoid {
+            Some(h) => {
+                let map = std::array::from_fn(|j| {
+                    MODEL_JOINT_BONES[j].iter().find_map(|bone| h.node(bone))
+                });
+                let hips = h.node("hips").or_else(|| name_map(avatar).1);
+                (map, hips, MapSource::Humanoid(h.version))
+            }
+            None => {
+                let (map, hips) = name_map(avatar);
+                (map, hips, MapSource::Names)
+            }
+        };
+        let overridden = mapping.is_some();
         if let Some(text) = mapping {
             for (j, node) in parse_mapping(text, avatar)? {
                 map[j] = node;
@@ -375,6 +412,8 @@ impl Retarget {
         let scale_per_cm = pos(top).distance(pos(bottom)) / model_height_cm.max(1e-3);
         Ok(Self {
             map,
+            source,
+            overridden,
             frame,
             correction,
             rest_world_rotation,
@@ -422,6 +461,29 @@ impl Retarget {
         nodes.sort_unstable();
         nodes.dedup();
         nodes
+    }
+
+    /// The model joints that drive no avatar bone.
+    pub fn unmapped(&self) -> Vec<&'static str> {
+        MODEL_JOINTS
+            .iter()
+            .zip(&self.map)
+            .filter(|(_, n)| n.is_none())
+            .map(|(j, _)| *j)
+            .collect()
+    }
+
+    /// How the bones were mapped, for the page: the source and the joints without a bone.
+    pub fn summary(&self) -> String {
+        let source = if self.overridden {
+            format!("{} and a mapping file", self.source.label())
+        } else {
+            self.source.label().to_string()
+        };
+        match self.unmapped().as_slice() {
+            [] => format!("{source}; all 12 model joints mapped"),
+            missing => format!("{source}; no bone for {}", missing.join(", ")),
+        }
     }
 
     /// Names of the avatar bones each model joint drives (for messages).

@@ -101,10 +101,7 @@ fn bad_inputs_are_errors() {
     let retarget = Retarget::new(&avatar, None).expect("retargets");
     let motion = motion();
     let not_glb = animated_glb(b"not a glb", &avatar, &retarget, &motion, FPS, "x");
-    assert!(
-        matches!(not_glb, Err(ExportError::NotGlb(_))),
-        "{not_glb:?}"
-    );
+    assert!(matches!(not_glb, Err(ExportError::Glb(_))), "{not_glb:?}");
     let truncated = animated_glb(&glb[..100], &avatar, &retarget, &motion, FPS, "x");
     assert!(truncated.is_err());
     let empty = animated_glb(glb, &avatar, &retarget, &[], FPS, "x");

@@ -138,7 +138,11 @@ pub fn avatar_and_retarget(
         None => None,
     };
     let retarget = Retarget::new(&avatar, mapping.as_deref()).context("retargeting the avatar")?;
-    eprintln!("gesticulate: bones: {}", retarget.describe(&avatar));
+    eprintln!(
+        "gesticulate: bones ({}): {}",
+        retarget.summary(),
+        retarget.describe(&avatar)
+    );
     Ok((avatar, retarget, bytes))
 }
 

@@ -319,7 +319,11 @@ impl App {
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "dropped file".to_string());
                 match file.bytes_async().await {
-                    Ok(bytes) if name.to_lowercase().ends_with(".glb") => {
+                    Ok(bytes)
+                        if [".glb", ".vrm"]
+                            .iter()
+                            .any(|ext| name.to_lowercase().ends_with(ext)) =>
+                    {
                         let mut s = shared.borrow_mut();
                         s.avatar_outcome = None;
                         s.avatar_request = Some((bytes, name));
@@ -476,13 +480,14 @@ impl App {
 
         // Avatar and export.
         ui.horizontal(|ui| {
-            if ui.button("Load avatar (.glb)…").clicked() {
+            if ui.button("Load avatar (.glb, .vrm)…").clicked() {
                 let sh = shared.clone();
-                let picked = actions::pick_file(".glb,model/gltf-binary", move |bytes, name| {
-                    let mut s = sh.borrow_mut();
-                    s.avatar_outcome = None;
-                    s.avatar_request = Some((bytes, name));
-                });
+                let picked =
+                    actions::pick_file(".glb,.vrm,model/gltf-binary", move |bytes, name| {
+                        let mut s = sh.borrow_mut();
+                        s.avatar_outcome = None;
+                        s.avatar_request = Some((bytes, name));
+                    });
                 if let Err(e) = picked {
                     shared.borrow_mut().error = Some(e);
                 }
@@ -636,6 +641,9 @@ impl App {
                     .map_or("–".to_string(), |l| format!("{:.2} s", l.max(0.0))),
             );
             row("avatar", s.avatar_name.clone());
+            if let Some(file) = s.avatar_file.as_ref() {
+                row("bones", file.retarget.summary());
+            }
         });
     }
 }

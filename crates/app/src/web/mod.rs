@@ -204,6 +204,7 @@ pub fn status() -> Result<String, JsValue> {
         "live": live,
         "progress": s.progress,
         "avatar": s.avatar_name,
+        "avatar_mapping": s.avatar_file.as_ref().map(|f| f.retarget.summary()),
         "take": take,
         "playback": playback,
         "loads": s.loads,
