@@ -4,7 +4,8 @@
 // chunk in the page, mic-to-motion latency. Run after scripts/build-web.sh:
 //   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both]
 // `cpu` (also part of `both`): the page's CPU generator against the native fast path, timed
-// before and after it on the same machine.
+// before and after it on the same machine. LIVE_TAKE_S=60 adds a 60 s microphone take that
+// shows whether the page keeps up (the audio backlog and the shown frames' lag over time).
 import { execFile, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -95,6 +96,20 @@ async function benchPath(name, webgpu) {
     const field = (key) => (on.live ? on.live.onsets.map((o) => o[key]).filter((v) => v !== null).sort((a, b) => a - b) : []);
     const [readyOn, drawn, blends] = ['ready_latency_s', 'drawn_latency_s', 'blend_latency_s'].map(field);
     console.log(`[${name}] mic onset to motion (${on.generator} generator, H=${on.live?.every_frames}): p50 ${q(onsets, 0.5)} s, p90 ${q(onsets, 0.9)} s over ${onsets.length} onsets (worker ready p50 ${q(readyOn, 0.5)} s, drawn p50 ${q(drawn, 0.5)} s at ${on.fps.toFixed(1)} fps); blend past half p50 ${q(blends, 0.5)} s; target delay ${on.live?.target_delay_s?.toFixed(3)} s, ${on.live?.late_frames} late frames, backlog ${on.live?.backlog_s?.toFixed(3)} s`);
+    if (process.env.LIVE_TAKE_S) {
+      // A long take: the worker must keep up (the backlog of audio not analysed yet stays
+      // flat and the shown motion keeps pace with the audio clock).
+      const takeS = Number(process.env.LIVE_TAKE_S);
+      const rows = [];
+      const t0 = Date.now();
+      while (Date.now() - t0 < takeS * 1000) {
+        await page.waitForTimeout(5000);
+        const st = await status(page);
+        rows.push({ t: (Date.now() - t0) / 1000, backlog: st.live.backlog_s, lag: st.live.heard_frames / 20 - st.live.play_frame / 20, late: st.live.late_frames, delay: st.live.target_delay_s });
+      }
+      const fmt = (r) => `${r.t.toFixed(0)} s: backlog ${r.backlog.toFixed(3)} s, heard - shown ${r.lag.toFixed(2)} s, ${r.late} late frames, delay ${r.delay.toFixed(3)} s`;
+      console.log(`[${name}] ${takeS} s live take: ${fmt(rows[0])} ... ${fmt(rows.at(-1))}; backlog max ${Math.max(...rows.map((r) => r.backlog)).toFixed(3)} s`);
+    }
   } finally {
     await browser.close();
     await server.close();

@@ -66,6 +66,8 @@ async function main() {
     seek: async (t) => wasm.seek(t),
     exportBvh: async () => wasm.exportBvh(),
     exportGlb: async () => wasm.exportGlb(),
+    startRecording: async () => wasm.startRecording(),
+    stopRecording: () => wasm.stopRecording(),
     exportWav: async () => wasm.exportWav(),
   };
   window.dispatchEvent(new Event('gesticulate-ready'));

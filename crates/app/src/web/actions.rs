@@ -63,9 +63,13 @@ async fn load_audio_inner(shared: &Shared, bytes: Vec<u8>, name: &str) -> Result
         .await
         .map_err(|e| format!("{name}: {e}"))?;
     // Generate the whole take first, then play audio and motion together from the start.
-    let player = Player::new(ctx, decoded.buffer);
+    let mut player = Player::new(ctx, decoded.buffer);
     let generation = {
         let mut s = shared.borrow_mut();
+        if let Some(recording) = s.recording.as_ref() {
+            let tap: &web_sys::AudioNode = recording.tap.as_ref();
+            player.set_tap(Some(tap.clone()));
+        }
         s.take = Some(Take {
             name: name.to_string(),
             samples: decoded.mono,
@@ -276,6 +280,9 @@ pub async fn start_mic(shared: &Shared) -> Result<(), String> {
     match super::mic::start(shared, &ctx, session).await {
         Ok(mic) => {
             let mut s = shared.borrow_mut();
+            if let Some(recording) = s.recording.as_ref() {
+                mic.set_tap(Some(recording.tap.as_ref()), None);
+            }
             s.mic_handle = Some(mic);
             s.error = None;
             Ok(())
@@ -350,6 +357,56 @@ pub fn export_glb(shared: &Shared) -> Result<usize, String> {
     Ok(bytes.len())
 }
 
+/// Starts recording the canvas and the take's audio (the file playing, or the microphone).
+pub fn start_recording(shared: &Shared) -> Result<(), String> {
+    if shared.borrow().recording.is_some() {
+        return Err("a recording is already running".to_string());
+    }
+    let ctx = audio_context(shared)?;
+    let mut s = shared.borrow_mut();
+    let canvas = s.canvas.clone().ok_or("the page has no canvas")?;
+    let audio = if s.mic_handle.is_some() {
+        "microphone".to_string()
+    } else {
+        s.take.as_ref().map_or("take".to_string(), |t| {
+            t.name
+                .rsplit_once('.')
+                .map_or(t.name.clone(), |(stem, _)| stem.to_string())
+        })
+    };
+    let recording =
+        super::recorder::Recording::start(&canvas, &ctx, format!("{audio}-seed{}", s.seed))?;
+    let tap: &web_sys::AudioNode = recording.tap.as_ref();
+    if let Some(player) = s.player.as_mut() {
+        player.set_tap(Some(tap.clone()));
+    }
+    if let Some(mic) = s.mic_handle.as_ref() {
+        mic.set_tap(Some(tap), None);
+    }
+    s.recording = Some(recording);
+    Ok(())
+}
+
+/// Stops the recording, offers the WebM as a download (named after the audio and the seed)
+/// and returns it with its length in seconds.
+pub async fn stop_recording(shared: &Shared) -> Result<(web_sys::Blob, f64), String> {
+    let recording = {
+        let mut s = shared.borrow_mut();
+        let recording = s.recording.take().ok_or("no recording is running")?;
+        let tap: &web_sys::AudioNode = recording.tap.as_ref();
+        if let Some(player) = s.player.as_mut() {
+            player.set_tap(None);
+        }
+        if let Some(mic) = s.mic_handle.as_ref() {
+            mic.set_tap(None, Some(tap));
+        }
+        recording
+    };
+    let recorded = recording.stop().await?;
+    download_blob(&recorded.blob, &format!("{}.webm", recorded.name))?;
+    Ok((recorded.blob, recorded.duration_s))
+}
+
 /// Downloads the file take's audio as 16-bit WAV.
 pub fn export_wav(shared: &Shared) -> Result<(), String> {
     let (bytes, name) = {
@@ -369,14 +426,19 @@ pub fn export_wav(shared: &Shared) -> Result<(), String> {
 
 /// Offers `bytes` as a download named `file_name`.
 fn download(bytes: &[u8], file_name: &str, mime: &str) -> Result<(), String> {
-    let window = web_sys::window().ok_or("no window")?;
-    let document = window.document().ok_or("no document")?;
     let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
     let options = web_sys::BlobPropertyBag::new();
     options.set_type(mime);
     let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options)
         .map_err(|e| js_message(&e))?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(|e| js_message(&e))?;
+    download_blob(&blob, file_name)
+}
+
+/// Offers `blob` as a download named `file_name`.
+fn download_blob(blob: &web_sys::Blob, file_name: &str) -> Result<(), String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let url = web_sys::Url::create_object_url_with_blob(blob).map_err(|e| js_message(&e))?;
     let anchor: web_sys::HtmlAnchorElement = document
         .create_element("a")
         .map_err(|e| js_message(&e))?

@@ -509,6 +509,31 @@ impl App {
                     shared.borrow_mut().error = Some(e);
                 }
             }
+            let recording_s = shared.borrow().recording.as_ref().map(|r| r.elapsed_s());
+            match recording_s {
+                None => {
+                    if ui.button("Record").clicked() {
+                        if let Err(e) = actions::start_recording(&shared) {
+                            shared.borrow_mut().error = Some(e);
+                        }
+                    }
+                }
+                Some(t) => {
+                    let label = format!(
+                        "Stop recording {}:{:02}",
+                        (t / 60.0) as u32,
+                        (t % 60.0) as u32
+                    );
+                    if ui.button(label).clicked() {
+                        let sh = shared.clone();
+                        spawn_local(async move {
+                            if let Err(e) = actions::stop_recording(&sh).await {
+                                sh.borrow_mut().error = Some(e);
+                            }
+                        });
+                    }
+                }
+            }
             if ui.button("Download WAV").clicked() {
                 if let Err(e) = actions::export_wav(&shared) {
                     shared.borrow_mut().error = Some(e);

@@ -94,6 +94,8 @@ pub struct Player {
     /// Position while paused.
     paused_at_s: f64,
     pub duration_s: f64,
+    /// A recording's audio tap, fed as well as the speakers.
+    tap: Option<web_sys::AudioNode>,
 }
 
 impl Player {
@@ -106,6 +108,7 @@ impl Player {
             origin_ctx_s: 0.0,
             paused_at_s: 0.0,
             duration_s,
+            tap: None,
         }
     }
 
@@ -145,12 +148,30 @@ impl Player {
         source
             .connect_with_audio_node(&self.ctx.destination())
             .map_err(|e| js_message(&e))?;
+        if let Some(tap) = self.tap.as_ref() {
+            source
+                .connect_with_audio_node(tap)
+                .map_err(|e| js_message(&e))?;
+        }
         source
             .start_with_when_and_grain_offset(0.0, from_s)
             .map_err(|e| js_message(&e))?;
         self.origin_ctx_s = self.ctx.current_time() - from_s;
         self.source = Some(source);
         Ok(())
+    }
+
+    /// Feeds a recording's audio tap as well (or no longer, with `None`).
+    pub fn set_tap(&mut self, tap: Option<web_sys::AudioNode>) {
+        if let Some(source) = self.source.as_ref() {
+            if let Some(old) = self.tap.as_ref() {
+                let _ = source.disconnect_with_audio_node(old);
+            }
+            if let Some(new) = tap.as_ref() {
+                let _ = source.connect_with_audio_node(new);
+            }
+        }
+        self.tap = tap;
     }
 
     pub fn pause(&mut self) {

@@ -31,6 +31,19 @@ pub struct Mic {
     _on_message: Closure<dyn FnMut(web_sys::MessageEvent)>,
 }
 
+impl Mic {
+    /// Feeds a recording's audio tap with the microphone (or no longer, with `None` and the
+    /// old tap).
+    pub fn set_tap(&self, tap: Option<&web_sys::AudioNode>, old: Option<&web_sys::AudioNode>) {
+        if let Some(old) = old {
+            let _ = self.source.disconnect_with_audio_node(old);
+        }
+        if let Some(tap) = tap {
+            let _ = self.source.connect_with_audio_node(tap);
+        }
+    }
+}
+
 impl Drop for Mic {
     fn drop(&mut self) {
         self.node.port().map(|p| p.set_onmessage(None)).ok();

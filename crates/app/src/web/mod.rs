@@ -23,6 +23,7 @@ mod gen_worker;
 mod gpu_generator;
 mod mic;
 mod protocol;
+mod recorder;
 mod scene;
 mod scene_cpu;
 mod state;
@@ -78,6 +79,7 @@ pub async fn start(
     let mut state = State::new(manifest, avatar, seed);
     state.energy = actions::energy_from_url().unwrap_or(gesture_model::energy::DEFAULT_ENERGY);
     state.adapter = adapter_info;
+    state.canvas = Some(canvas.clone());
     let shared: Shared = Rc::new(RefCell::new(state));
     let link = GenWorker::connect(worker, &shared);
     link.post(ToWorker::Init {
@@ -333,6 +335,26 @@ pub fn export_glb() -> Result<f64, JsValue> {
     actions::export_glb(&shared()?)
         .map(|n| n as f64)
         .map_err(js_err)
+}
+
+/// `window.gesticulate.startRecording()`: records the canvas and the take's audio (file or
+/// microphone) until `stopRecording()`.
+#[wasm_bindgen(js_name = startRecording)]
+pub fn start_recording() -> Result<(), JsValue> {
+    actions::start_recording(&shared()?).map_err(js_err)
+}
+
+/// `window.gesticulate.stopRecording()`: stops, downloads the WebM and resolves to
+/// `{size, duration_s, url}` (`url`: an object URL of the recording).
+#[wasm_bindgen(js_name = stopRecording)]
+pub async fn stop_recording() -> Result<JsValue, JsValue> {
+    let (blob, duration_s) = actions::stop_recording(&shared()?).await.map_err(js_err)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob)?;
+    let out = js_sys::Object::new();
+    js_sys::Reflect::set(&out, &"size".into(), &blob.size().into())?;
+    js_sys::Reflect::set(&out, &"duration_s".into(), &duration_s.into())?;
+    js_sys::Reflect::set(&out, &"url".into(), &url.into())?;
+    Ok(out.into())
 }
 
 /// `window.gesticulate.exportWav()`: downloads the file take's audio as WAV.

@@ -195,6 +195,10 @@ pub struct State {
     pub audio_ctx: Option<web_sys::AudioContext>,
     /// The running microphone, if any.
     pub mic_handle: Option<super::mic::Mic>,
+    /// The canvas the page draws into (for recordings).
+    pub canvas: Option<web_sys::HtmlCanvasElement>,
+    /// A recording in progress.
+    pub recording: Option<super::recorder::Recording>,
     pub mic_session: u64,
     /// Largest |GPU - CPU| difference of the start-up check of the GPU generator.
     pub gpu_check_max_diff: Option<f32>,
@@ -245,6 +249,8 @@ impl State {
             first_frame_ms: None,
             audio_ctx: None,
             mic_handle: None,
+            canvas: None,
+            recording: None,
             mic_session: 0,
             gpu_check_max_diff: None,
             check_ms: None,
