@@ -1,7 +1,8 @@
 // Figures for the closing note, printed (not asserted): first-load size of web/dist (raw and
 // gzip), then for the WebGPU path and the WebGL2 + CPU-generator path: time to the first
-// animated frame, fps and p95 frame time at 960x540 in headless Chromium, generator ms per
-// chunk in the page, mic-to-motion latency. Run after scripts/build-web.sh:
+// animated frame, fps and p95 frame time at 960x540 in headless Chromium (idle, a file playing,
+// and a file playing while it is recorded), generator ms per chunk in the page, mic-to-motion
+// latency. Run after scripts/build-web.sh:
 //   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both]
 // `cpu` (also part of `both`): the page's CPU generator against the native fast path, timed
 // before and after it on the same machine. LIVE_TAKE_S=60 adds a 60 s microphone take that
@@ -74,6 +75,11 @@ async function benchPath(name, webgpu) {
     console.log(`[${name}] file (${(s.take.frames / 20).toFixed(1)} s): decoded + analysed + generated in ${Date.now() - t} ms, ${s.chunks_generated} chunks, last chunk ${s.last_generator_ms.toFixed(1)} ms on ${s.generator}`);
     const playing = await fpsOver(page, 4000);
     console.log(`[${name}] file playing: ${playing.fps.toFixed(1)} fps, p95 frame ${playing.p95?.toFixed(1)} ms`);
+    await page.evaluate(() => window.gesticulate.seek(0));
+    await page.evaluate(() => window.gesticulate.startRecording());
+    const recording = await fpsOver(page, 4000);
+    const recorded = await page.evaluate(() => window.gesticulate.stopRecording());
+    console.log(`[${name}] file playing and recording: ${recording.fps.toFixed(1)} fps (${((100 * recording.fps) / playing.fps).toFixed(0)}% of playing alone), p95 frame ${recording.p95?.toFixed(1)} ms; ${recorded.size} bytes in ${recorded.duration_s.toFixed(1)} s`);
     await page.evaluate(() => window.gesticulate.startMic());
     const m0 = Date.now();
     await waitForStatus(page, (st) => st.live_motion_frames > 0, 20_000, 'live motion');
