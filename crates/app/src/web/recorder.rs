@@ -14,8 +14,7 @@ use wasm_bindgen::JsCast;
 use super::audio::js_message;
 use super::clock::now_ms;
 
-/// Containers and codecs, preferred first: VP8 before VP9, whose encoder costs about twice
-/// the CPU (on a software-rendered page it halved the frame rate while recording).
+/// Containers and codecs, preferred first: VP8, the lighter encoder, before VP9.
 const MIME_TYPES: [&str; 3] = [
     "video/webm;codecs=vp8,opus",
     "video/webm;codecs=vp9,opus",
