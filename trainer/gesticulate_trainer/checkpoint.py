@@ -85,7 +85,7 @@ def export_checkpoint(
     evaluation: dict[str, Any] | None = None,
     note: str = "",
 ) -> dict[str, Path]:
-    """Exports a checkpoint's generator through `export.export_generator` (DESIGN.md 7)."""
+    """Exports a checkpoint's generator through `export.export_generator` (docs/DESIGN.md 7)."""
     state = load_checkpoint(path)
     model = generator_from_checkpoint(state, path)
     config = checkpoint_config(state, path)

@@ -1,6 +1,6 @@
 """Training configuration: every hyper-parameter in one place, read from TOML, overridable.
 
-The defaults live in the dataclasses below (they follow the authors' code, DESIGN.md 5-6);
+The defaults live in the dataclasses below (they follow the authors' code, docs/DESIGN.md 5-6);
 `configs/default.toml` spells every one of them out and a test keeps the two identical. A run
 resolves its configuration as: dataclass defaults <- a TOML file (`--config`) <- command-line
 overrides (`--set train.lr_generator=5e-5`, values in TOML syntax; a bare word is a string), and
@@ -55,7 +55,7 @@ _GENERATOR_DEFAULTS = GeneratorConfig()
 
 @dataclass
 class ModelConfig:
-    """Architecture (DESIGN.md 5 and 6); the generator's part goes into the export manifest."""
+    """Architecture (docs/DESIGN.md 5 and 6); the generator's part goes into the export manifest."""
 
     noise_dim: int = _GENERATOR_DEFAULTS.noise_dim
     chunk_frames: int = _GENERATOR_DEFAULTS.chunk_frames

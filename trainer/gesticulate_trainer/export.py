@@ -1,4 +1,4 @@
-"""Export of a generator for the Rust side (DESIGN.md 7).
+"""Export of a generator for the Rust side (docs/DESIGN.md 7).
 
 Writes three files into a folder:
 - `<name>.safetensors`: the generator's `state_dict` (PyTorch names), fp32 or f16;

@@ -1,4 +1,4 @@
-"""The losses of the WGAN-GP gesture model (DESIGN.md 6) and of the deterministic baseline.
+"""The losses of the WGAN-GP gesture model (docs/DESIGN.md 6) and of the deterministic baseline.
 
 Sign conventions: the critic scores real motion high. Its loss is E[D(fake)] - E[D(real)] plus
 lambda_gp times the gradient penalty; the Wasserstein estimate reported during training is the

@@ -1,5 +1,5 @@
 """The generator and critic of Wu et al., "Probabilistic Human-like Gesture Synthesis from Speech
-using GRU-based WGAN" (DESIGN.md sections 5 and 6; defaults follow the authors' code).
+using GRU-based WGAN" (docs/DESIGN.md sections 5 and 6; defaults follow the authors' code).
 
 The generator's parameter names are PyTorch's own (`gru1.weight_ih_l0`, `gru1.weight_hh_l0_reverse`,
 ...), so the Rust loader reads a `state_dict` by name. Every layer is spelled out in
@@ -117,7 +117,7 @@ class Generator(nn.Module):
 
 @dataclass(frozen=True)
 class CriticConfig:
-    """Architecture of the critic (DESIGN.md 6)."""
+    """Architecture of the critic (docs/DESIGN.md 6)."""
 
     audio_dim: int = 3
     pose_dim: int = 36

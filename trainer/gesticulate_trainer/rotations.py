@@ -11,7 +11,7 @@ Conventions (the same as the Rust side and as BVH):
 
 Every function takes arrays with any leading shape (`(..., 3)`, `(..., 4)`, `(..., 3, 3)`), so a
 whole motion converts in one call. Motion is blended in quaternion space (`slerp`), never as
-Euler angles (DESIGN.md 4).
+Euler angles (docs/DESIGN.md 4).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Chunked synthesis of long sequences with a trained generator, as the product does it.
 
-DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
+docs/DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
 (all zero for chunk 0); the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
 on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s). One noise vector
 per chunk. Several sequences are synthesised together, chunk by chunk, as one batch.

@@ -1,4 +1,4 @@
-"""The generator and critic follow DESIGN.md 5-6."""
+"""The generator and critic follow docs/DESIGN.md 5-6."""
 
 from dataclasses import replace
 

@@ -17,7 +17,7 @@ use crate::error::GpuError;
 /// Widest hidden layer the kernels support (their workgroup size).
 pub const MAX_HIDDEN: usize = 256;
 /// Widest pose the sequence path's seed kernel (`gru_seed.wgsl`, its `MAX_POSE_QUADS`) takes:
-/// the 36 rotation-vector columns of DESIGN.md's motion representation.
+/// the 36 rotation-vector columns of docs/DESIGN.md's motion representation.
 pub const MAX_POSE_DIM: usize = 36;
 
 /// Texels (quads of floats) per row of the weight texture; `WEIGHT_ROW_SHIFT` in

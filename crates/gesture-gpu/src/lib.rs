@@ -1,4 +1,4 @@
-//! The Gesticulate generator (DESIGN.md 5) as WGSL compute shaders on wgpu.
+//! The Gesticulate generator (docs/DESIGN.md 5) as WGSL compute shaders on wgpu.
 //!
 //! The caller owns the device and queue ([`GpuGenerator::new`] takes them), so the web app, the
 //! CLI and the tests share one code path. Weights are uploaded once; every buffer, bind group

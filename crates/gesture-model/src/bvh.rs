@@ -1,6 +1,6 @@
 //! BVH motion files: a writer for the Takeuchi upper-body hierarchy and a reader for any BVH.
 //!
-//! The model's motion is 36 numbers a frame (DESIGN.md 4): for each of [`MODEL_JOINTS`] the
+//! The model's motion is 36 numbers a frame (docs/DESIGN.md 4): for each of [`MODEL_JOINTS`] the
 //! rotation vector of its local rotation relative to the rest pose. A BVH file stores Euler
 //! angles in degrees, in each joint's channel order; the Takeuchi corpus uses `Zrotation
 //! Xrotation Yrotation`, meaning the local rotation is `Rz * Rx * Ry` (the channel order is the

@@ -1,4 +1,4 @@
-//! Smoothing of generated motion: a 2nd-order Butterworth low-pass (DESIGN.md 5: 2.5 Hz at
+//! Smoothing of generated motion: a 2nd-order Butterworth low-pass (docs/DESIGN.md 5: 2.5 Hz at
 //! 20 fps), run forward-backward for files (zero phase, like `scipy.signal.filtfilt`) and
 //! forward only, sample by sample, for live input.
 //!

@@ -1,4 +1,4 @@
-//! The CPU reference generator: DESIGN.md 5 in plain f32 Rust, written for clarity.
+//! The CPU reference generator: docs/DESIGN.md 5 in plain f32 Rust, written for clarity.
 //!
 //! One chunk at a time, in exactly the order of the trainer's `Generator.forward`:
 //! audio MLP and noise MLP (LeakyReLU 0.2 after each layer), concatenation with the seed poses,
@@ -238,7 +238,7 @@ impl CpuGenerator {
 }
 
 /// Checks the lengths and finiteness of one chunk's inputs against the architecture, and that
-/// the seed poses are zero after the seed frames (DESIGN.md 5: the model only ever sees seed
+/// the seed poses are zero after the seed frames (docs/DESIGN.md 5: the model only ever sees seed
 /// poses there, and the GPU generator folds the seed term into the first frames).
 pub fn check_input(a: &Architecture, input: &ChunkInput) -> Result<(), ModelError> {
     check_parts(a, &input.audio, &input.z, &input.seed)

@@ -1,4 +1,4 @@
-//! The `<name>.json` manifest that travels with a weights file (DESIGN.md 7).
+//! The `<name>.json` manifest that travels with a weights file (docs/DESIGN.md 7).
 //!
 //! Parsing is strict (`deny_unknown_fields`): a misspelt field is an error rather than a
 //! silently ignored default. [`Manifest::validate`] then checks that the numbers agree with the
@@ -73,7 +73,7 @@ pub struct ChunkSpec {
     pub hop_frames: usize,
 }
 
-/// Widths of the generator (DESIGN.md 5); the trainer's `GeneratorConfig`.
+/// Widths of the generator (docs/DESIGN.md 5); the trainer's `GeneratorConfig`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Architecture {

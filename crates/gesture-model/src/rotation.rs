@@ -1,6 +1,7 @@
 //! Rotation vectors (axis * angle, radians) and quaternions.
 //!
-//! Motion is blended in quaternion or rotation-vector space, never as Euler angles (DESIGN.md 4).
+//! Motion is blended in quaternion or rotation-vector space, never as Euler angles
+//! (docs/DESIGN.md 4).
 
 use glam::{Quat, Vec3};
 

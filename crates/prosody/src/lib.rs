@@ -6,7 +6,7 @@
 //! samples. The trainer gets its features from this crate too (through the `gesticulate
 //! features` command), so training and inference never disagree.
 //!
-//! Contract (DESIGN.md section 3):
+//! Contract (docs/DESIGN.md section 3):
 //! - audio at any rate from 8 kHz to 192 kHz is resampled to 16 kHz;
 //! - every 10 ms: power in dB and F0 by normalised autocorrelation (Praat's method, 40 ms Hann
 //!   window centred on the frame time), F0 as a MIDI note number `69 + 12 log2(F0 / 440 Hz)`;

@@ -3,7 +3,7 @@
 The generator plans motion in a small space of named, anatomically meaningful angles (arm raise
 and direction, humeral twist, elbow flexion, nods, torso lean) because gesture rules are easy to
 state there. Every frame's parameters are turned into joint rotations here; from then on the
-motion is rotations only (DESIGN.md 4). Interpolating these parameters is not interpolating BVH
+motion is rotations only (docs/DESIGN.md 4). Interpolating these parameters is not interpolating BVH
 Euler channels: each parameter is one anatomical degree of freedom with a smooth map to rotation.
 
 Directions follow the skeleton: the figure faces -Z, up is +Y, its left is -X. Arm poses are

@@ -3,7 +3,7 @@
 //! `gesture_model::synth::synthesize` calls a synchronous generator in a loop. In the browser
 //! the GPU answers through a promise (a buffer mapping resolves only after control returns to
 //! the event loop), and live input arrives a few frames at a time, so this module turns the same
-//! algorithm (DESIGN.md 5: 34-frame chunks, hop 30, the previous chunk's last 4 raw frames as
+//! algorithm (docs/DESIGN.md 5: 34-frame chunks, hop 30, the previous chunk's last 4 raw frames as
 //! seed, cross-fade 0.8 / 0.6 / 0.4 / 0.2, de-normalisation) into a state machine: ask
 //! [`ChunkedSynthesis::next_inputs`], run them however, hand the outputs to
 //! [`ChunkedSynthesis::accept`]. Frames become final as soon as no later chunk can change them.

@@ -1,4 +1,4 @@
-//! Chunked synthesis of motion for any length of audio features (DESIGN.md 5).
+//! Chunked synthesis of motion for any length of audio features (docs/DESIGN.md 5).
 //!
 //! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames, hop 30). Its seed
 //! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
