@@ -159,6 +159,7 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
     echo "setup: installing the trainer into trainer/.venv failed" >&2
     exit 1
   fi
+  rm -f "$CACHE/trainer-link.log"
   # ruff is a native program; pytest must run on this environment's interpreter.
   ln -sf "$DEPS_VENV/bin/ruff" "$VENV/bin/ruff"
   printf '#!/bin/sh\nexec "$(dirname "$0")/python" -m pytest "$@"\n' >"$VENV/bin/pytest"

@@ -33,7 +33,6 @@ GOLDEN_FORMAT = "gesticulate-golden"
 SAMPLE_RATE_HZ = 16_000
 FEATURE_HOP_S = 0.01
 FPS = 20
-HOP_FRAMES = 30
 
 # The model's 12 joints with parent and rest offset (cm), as in the Takeuchi et al. 2017 BVH
 # hierarchy; mirrors crates/gesture-model/src/skeleton.rs, which the Rust loader checks against.
@@ -132,7 +131,7 @@ def manifest_dict(
         "chunk": {
             "chunk_frames": config.chunk_frames,
             "seed_frames": config.seed_frames,
-            "hop_frames": HOP_FRAMES,
+            "hop_frames": config.chunk_frames - config.seed_frames,
         },
         "architecture": config.to_dict(),
         "provenance": {

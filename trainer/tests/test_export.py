@@ -1,5 +1,6 @@
 """`gesticulate-train export --random` writes a model the Rust side can check and reproduce."""
 
+import dataclasses
 import hashlib
 import json
 
@@ -7,7 +8,14 @@ import torch
 from safetensors.torch import load_file
 
 from gesticulate_trainer.cli import main
-from gesticulate_trainer.export import load_exported
+from gesticulate_trainer.export import (
+    TINY_CONFIG,
+    NormStats,
+    Provenance,
+    export_generator,
+    load_exported,
+    random_generator,
+)
 from gesticulate_trainer.model import Generator
 
 
@@ -48,3 +56,13 @@ def test_export_f16_golden_uses_rounded_weights(tmp_path):
 
 def test_export_refuses_without_a_source(tmp_path):
     assert main(["export", "--out", str(tmp_path)]) == 2
+
+
+def test_manifest_hop_follows_the_chunk_layout(tmp_path):
+    config = dataclasses.replace(TINY_CONFIG, chunk_frames=24, seed_frames=6)
+    model = random_generator(config, 0)
+    stats = NormStats.placeholder(config.audio_dim, config.pose_dim)
+    provenance = Provenance(kind="random-init", note="test")
+    paths = export_generator(model, stats, provenance, tmp_path, "c", golden_chunks=2)
+    manifest = json.loads(paths["manifest"].read_text())
+    assert manifest["chunk"] == {"chunk_frames": 24, "seed_frames": 6, "hop_frames": 18}

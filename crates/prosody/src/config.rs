@@ -31,8 +31,8 @@ pub struct ProsodyConfig {
     /// Look-ahead of the fixed-lag Viterbi path search, in 10 ms frames. A frame's pitch is
     /// decided once this many later frames are known; this is the extractor's added latency.
     pub path_lag_frames: usize,
-    /// F0 (MIDI semitones) reported for 50 ms frames before the first voiced frame. The model
-    /// normalises features, so the app passes the training corpus mean from the manifest.
+    /// F0 (MIDI semitones) reported for 50 ms frames before the first voiced frame; training and
+    /// inference use the same default (50), so the model sees the same value in both.
     pub initial_f0_semitone: f32,
     /// Lowest power reported, in dB (digital silence would otherwise be -inf).
     pub power_floor_db: f32,
