@@ -1,5 +1,6 @@
-//! Rendering on the GPU (lavapipe in CI): golden images of the default mannequin, and every
-//! shared avatar retargeted into the same poses.
+//! Rendering on the GPU (lavapipe in CI): every shared avatar (and the mannequin) retargeted
+//! into the test poses is drawn, and the poses are told apart; the contact sheets are kept for
+//! looking at.
 
 mod support;
 
@@ -8,6 +9,42 @@ use avatar::pose::NamedPose;
 use avatar::Retarget;
 
 const SIZE: (u32, u32) = (320, 180);
+/// Least share of the picture the avatar covers in every pose.
+const MIN_FOREGROUND: f64 = 0.02;
+/// Least mean channel difference between the rest pose and every other pose.
+const MIN_POSE_DIFFERENCE: f64 = 0.5;
+
+/// Share of pixels that differ from the backdrop, taken at each row's left edge (the backdrop
+/// is a vertical gradient with a gentle vignette, so nearly constant along a row).
+fn foreground(image: &Image) -> f64 {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let px = |x: usize, y: usize| &image.rgba8[(y * w + x) * 4..(y * w + x) * 4 + 3];
+    let mut differ = 0usize;
+    for y in 0..h {
+        let bg = px(0, y);
+        for x in 0..w {
+            let d: i32 = px(x, y)
+                .iter()
+                .zip(bg)
+                .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
+                .sum();
+            if d > 45 {
+                differ += 1;
+            }
+        }
+    }
+    differ as f64 / (w * h) as f64
+}
+
+fn mean_difference(a: &Image, b: &Image) -> f64 {
+    let sum: u64 = a
+        .rgba8
+        .iter()
+        .zip(&b.rgba8)
+        .map(|(&x, &y)| u64::from(x.abs_diff(y)))
+        .sum();
+    sum as f64 / a.rgba8.len() as f64
+}
 
 fn render_all(device: &wgpu::Device, queue: &wgpu::Queue, avatar: avatar::Avatar) -> Vec<Image> {
     let retarget = Retarget::new(&avatar, None).expect("retarget");
@@ -38,6 +75,23 @@ fn shared_avatars_render_in_the_test_poses() {
     for (name, path) in sources {
         let avatar = avatar::load_file(&path).expect("load");
         let frames = render_all(&device, &queue, avatar);
+        for (pose, frame) in NamedPose::ALL.iter().zip(&frames) {
+            let share = foreground(frame);
+            assert!(
+                share > MIN_FOREGROUND,
+                "{name} in {}: the avatar covers only {:.1}% of the picture",
+                pose.name(),
+                share * 100.0
+            );
+        }
+        for (pose, frame) in NamedPose::ALL.iter().zip(&frames).skip(1) {
+            let d = mean_difference(frame, &frames[0]);
+            assert!(
+                d > MIN_POSE_DIFFERENCE,
+                "{name}: {} looks like the rest pose (mean difference {d:.2})",
+                pose.name()
+            );
+        }
         let sheet = Image::contact_sheet(&frames, 3).expect("sheet");
         let out = support::picture_dir().join(format!("{name}.png"));
         std::fs::write(&out, sheet.to_png()).expect("write png");

@@ -320,12 +320,26 @@ mod tests {
         (image.width, image.height)
     }
 
+    /// Whether a GPU adapter is there; without one the test is skipped, unless
+    /// `GESTICULATE_REQUIRE_GPU=1` (CI) makes that a failure.
+    fn have_gpu() -> bool {
+        match headless::device() {
+            Ok(_) => true,
+            Err(error) if std::env::var_os("GESTICULATE_REQUIRE_GPU").is_some_and(|v| v == "1") => {
+                panic!("GESTICULATE_REQUIRE_GPU=1 but {error}")
+            }
+            Err(error) => {
+                eprintln!("skipping: {error}");
+                false
+            }
+        }
+    }
+
     /// Renders a pose, a BVH moment, a contact sheet and a frame sequence (skips without a
     /// GPU adapter; set WGPU_BACKEND=vulkan for lavapipe).
     #[test]
     fn renders_poses_bvh_moments_sheets_and_frames() {
-        if let Err(error) = headless::device() {
-            eprintln!("skipping: {error}");
+        if !have_gpu() {
             return;
         }
         let dir = std::env::temp_dir().join(format!("gesticulate-render-{}", std::process::id()));
@@ -392,8 +406,7 @@ mod tests {
             eprintln!("skipping: shared test asset speech/arctic_a0009.wav is absent");
             return;
         }
-        if let Err(error) = headless::device() {
-            eprintln!("skipping: {error}");
+        if !have_gpu() {
             return;
         }
         let dir =
