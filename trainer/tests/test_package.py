@@ -1,5 +1,6 @@
 """The package layout and entry point work."""
 
+import argparse
 import subprocess
 import sys
 
@@ -7,8 +8,13 @@ from gesticulate_trainer.cli import build_parser
 
 
 def test_cli_lists_subcommands():
-    help_text = build_parser().format_help()
-    assert "features" in help_text
+    parser = build_parser()
+    (subparsers,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    commands = set(subparsers.choices)
+    assert commands == {"synth-corpus", "prepare", "inspect", "features", "train", "eval", "export"}
+    help_text = parser.format_help()
+    for command in commands:
+        assert command in help_text, f"--help does not list {command}"
 
 
 def test_entry_point_help_runs():
