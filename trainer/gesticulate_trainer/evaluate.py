@@ -67,6 +67,7 @@ from scipy.ndimage import binary_dilation
 from scipy.stats import wasserstein_distance
 
 from gesticulate_trainer import gesture_modes, kde, kinematics, motion_stats
+from gesticulate_trainer.checkpoint import generator_from_checkpoint, norm_stats
 from gesticulate_trainer.config import Config
 from gesticulate_trainer.dataset import Split, Stats
 from gesticulate_trainer.export import NormStats
@@ -97,6 +98,19 @@ class Model:
     generator: Generator
     stats: NormStats
     deterministic: bool  # z = 0 (the L1/MSE baseline)
+
+
+def model_from_checkpoint(
+    state: dict[str, Any], config: Config, label: str, path: Path | str = "checkpoint"
+) -> Model:
+    """A checkpoint's generator as `eval` evaluates it: with noise when it was trained as the
+    WGAN, with z = 0 when it is the L1/MSE baseline."""
+    return Model(
+        label,
+        generator_from_checkpoint(state, path),
+        norm_stats(state),
+        deterministic=config.train.objective != "wgan",
+    )
 
 
 # -- generation -------------------------------------------------------------------------------

@@ -9,10 +9,15 @@ import torch
 from _training_data import build_tiny_dataset, tiny_config
 from safetensors.torch import load_file
 
-from gesticulate_trainer.checkpoint import generator_from_checkpoint, load_checkpoint
+from gesticulate_trainer.checkpoint import (
+    checkpoint_config,
+    generator_from_checkpoint,
+    load_checkpoint,
+)
 from gesticulate_trainer.cli import main
 from gesticulate_trainer.config import load_config
-from gesticulate_trainer.dataset import load_stats
+from gesticulate_trainer.dataset import load_split, load_stats
+from gesticulate_trainer.evaluate import generate_split, model_from_checkpoint
 from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.synthesis import synthesize
 from gesticulate_trainer.train import Trainer, TrainError, train
@@ -126,12 +131,22 @@ def test_batch_alpha_variant_and_baseline_train(dataset, tmp_path):
     assert log[-1]["l1"] < 0.9 * log[0]["l1"]
     state = load_checkpoint(base / "last.pt")
     assert state["critic"] is None and state["opt_critic"] is None
-    # The baseline is deterministic: z = 0, whatever the noise generator says.
-    model = generator_from_checkpoint(state)
-    audio = [np.random.default_rng(0).normal(size=(80, 3)).astype(np.float32)]
-    a = synthesize(model, audio, torch.Generator().manual_seed(1), zero_noise=True)[0]
-    b = synthesize(model, audio, torch.Generator().manual_seed(2), zero_noise=True)[0]
+    # The baseline is deterministic the way `eval` runs it: the same motion for any noise seed.
+    split = load_split(dataset, "dev")
+    model = model_from_checkpoint(state, checkpoint_config(state), "l1")
+    a = generate_split(model, split, seed=1, files=1)[0]
+    b = generate_split(model, split, seed=2, files=1)[0]
     np.testing.assert_array_equal(a, b)
+
+
+def test_the_wgan_samples_another_motion_per_seed_the_way_eval_runs_it(wgan_run, dataset):
+    run, _ = wgan_run
+    state = load_checkpoint(run / "best.pt")
+    model = model_from_checkpoint(state, checkpoint_config(state), "wgan")
+    split = load_split(dataset, "dev")
+    a = generate_split(model, split, seed=1, files=1)[0]
+    b = generate_split(model, split, seed=2, files=1)[0]
+    assert np.abs(a - b).max() > 1e-4
 
 
 def test_trained_checkpoint_exports_to_the_weights_contract(wgan_run, dataset, tmp_path):

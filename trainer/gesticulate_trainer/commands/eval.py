@@ -9,13 +9,16 @@ from pathlib import Path
 from gesticulate_trainer.checkpoint import (
     CheckpointError,
     checkpoint_config,
-    generator_from_checkpoint,
     load_checkpoint,
-    norm_stats,
 )
 from gesticulate_trainer.config import ConfigError, load_config
 from gesticulate_trainer.dataset import DatasetError, load_split, load_stats
-from gesticulate_trainer.evaluate import Model, evaluate_models, write_report
+from gesticulate_trainer.evaluate import (
+    Model,
+    evaluate_models,
+    model_from_checkpoint,
+    write_report,
+)
 from gesticulate_trainer.export import NormStats, load_exported
 
 
@@ -92,14 +95,7 @@ def run(args: argparse.Namespace) -> int:
             if config is None:
                 config = load_config(None, args.overrides, base=cfg)
             label = labels[i] if labels else _default_label(path, cfg.train.objective)
-            models.append(
-                Model(
-                    label,
-                    generator_from_checkpoint(state, path),
-                    norm_stats(state),
-                    deterministic=cfg.train.objective != "wgan",
-                )
-            )
+            models.append(model_from_checkpoint(state, cfg, label, path))
         if config is None:  # exports only: the defaults, and --dataset is needed
             config = load_config(None, args.overrides)
             if args.dataset is None:
