@@ -11,7 +11,7 @@ use wasm_bindgen::JsCast;
 use super::audio::{self, js_message, Player};
 use super::clock::sleep_ms;
 use super::protocol::ToWorker;
-use super::state::{MicState, Shared, Take};
+use super::state::{MicState, Shared, State, Take};
 
 /// Largest audio file analysed (decoded length), to keep memory bounded.
 const MAX_AUDIO_S: f64 = 15.0 * 60.0;
@@ -184,31 +184,29 @@ pub async fn load_audio_url(shared: &Shared, url: &str) -> Result<(), String> {
 
 /// Sets the seed (also in the URL) and regenerates the take's motion; playback goes on.
 pub async fn set_seed(shared: &Shared, seed: u64) -> Result<(), String> {
-    let generation = {
-        let mut s = shared.borrow_mut();
-        s.seed = seed;
-        let energy = s.energy;
-        s.post(ToWorker::Gesture { seed, energy });
-        s.request_file_motion();
-        s.file_generation
-    };
     write_url_param("seed", &seed.to_string());
-    wait_for_motion(shared, generation).await
+    regenerate(shared, |s| s.seed = seed).await
 }
 
 /// Sets the gesture energy (clamped to the slider's range); resolves when the file take's
 /// motion with it is ready. Live input takes it from its next frame.
 pub async fn set_energy(shared: &Shared, energy: f32) -> Result<(), String> {
     let energy = clamp_energy(energy)?;
+    write_url_param("energy", &format!("{energy}"));
+    regenerate(shared, |s| s.energy = energy).await
+}
+
+/// Applies `change` (the seed or the energy), tells the worker the gesture's new seed and
+/// energy, regenerates the file take and waits for its motion.
+async fn regenerate(shared: &Shared, change: impl FnOnce(&mut State)) -> Result<(), String> {
     let generation = {
         let mut s = shared.borrow_mut();
-        s.energy = energy;
-        let seed = s.seed;
+        change(&mut s);
+        let (seed, energy) = (s.seed, s.energy);
         s.post(ToWorker::Gesture { seed, energy });
         s.request_file_motion();
         s.file_generation
     };
-    write_url_param("energy", &format!("{energy}"));
     wait_for_motion(shared, generation).await
 }
 
@@ -226,10 +224,7 @@ pub fn clamp_energy(energy: f32) -> Result<f32, String> {
 
 /// `?energy=` from the page address, if present and a number (clamped to the slider's range).
 pub fn energy_from_url() -> Option<f32> {
-    let window = web_sys::window()?;
-    let search = window.location().search().ok()?;
-    let params = web_sys::UrlSearchParams::new_with_str(&search).ok()?;
-    clamp_energy(params.get("energy")?.trim().parse().ok()?).ok()
+    clamp_energy(super::app::url_param("energy")?.trim().parse().ok()?).ok()
 }
 
 /// Sets `?seed=` with the seed (no reload), so the gesture can be shared.
@@ -324,7 +319,7 @@ pub fn export_bvh(shared: &Shared) -> Result<String, String> {
     let (name, motion) = current_motion(shared)
         .ok_or("no motion to export yet: load audio or start the microphone")?;
     let text = write_motion(&motion, MOTION_FPS as f32);
-    let stem = name.rsplit_once('.').map_or(name.as_str(), |(s, _)| s);
+    let stem = file_stem(&name);
     download(text.as_bytes(), &format!("{stem}.bvh"), "text/plain")?;
     Ok(text)
 }
@@ -338,7 +333,7 @@ pub fn export_glb(shared: &Shared) -> Result<usize, String> {
         let s = shared.borrow();
         (s.avatar_file.clone().ok_or("no avatar loaded")?, s.seed)
     };
-    let stem = name.rsplit_once('.').map_or(name.as_str(), |(s, _)| s);
+    let stem = file_stem(&name);
     let clip = format!("{stem} seed {seed}");
     let bytes = avatar::export::animated_glb(
         &file.bytes,
@@ -368,11 +363,9 @@ pub fn start_recording(shared: &Shared) -> Result<(), String> {
     let audio = if s.mic_handle.is_some() {
         "microphone".to_string()
     } else {
-        s.take.as_ref().map_or("take".to_string(), |t| {
-            t.name
-                .rsplit_once('.')
-                .map_or(t.name.clone(), |(stem, _)| stem.to_string())
-        })
+        s.take
+            .as_ref()
+            .map_or("take".to_string(), |t| file_stem(&t.name).to_string())
     };
     let recording =
         super::recorder::Recording::start(&canvas, &ctx, format!("{audio}-seed{}", s.seed))?;
@@ -412,16 +405,18 @@ pub fn export_wav(shared: &Shared) -> Result<(), String> {
     let (bytes, name) = {
         let s = shared.borrow();
         let take = s.take.as_ref().ok_or("no audio file loaded")?;
-        let stem = take
-            .name
-            .rsplit_once('.')
-            .map_or(take.name.as_str(), |(s, _)| s);
+        let stem = file_stem(&take.name);
         (
             audio::wav_bytes(&take.samples, take.sample_rate_hz),
             format!("{stem}.wav"),
         )
     };
     download(&bytes, &name, "audio/wav")
+}
+
+/// `name` without its extension (downloads are named after the take's audio file).
+fn file_stem(name: &str) -> &str {
+    name.rsplit_once('.').map_or(name, |(stem, _)| stem)
 }
 
 /// Offers `bytes` as a download named `file_name`.

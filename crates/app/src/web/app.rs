@@ -53,26 +53,29 @@ fn record_onsets(live: &mut Live, shown: usize, latency_s: f64, weight: f32) {
     }
 }
 
-/// Parts of a frame the page can leave out (`?off=panel,plot,avatar`), so that the page bench
+/// Parts of a frame the page can leave out (`?off=panel,plot,avatar,dither`), so that the page bench
 /// can tell what a frame costs on a given adapter.
 #[derive(Clone, Copy, Default)]
-struct Off {
+pub(super) struct Off {
     /// The control panel (and with it the plot).
     panel: bool,
     /// Only the F0 / power plot.
     plot: bool,
     /// The avatar (skinning, its pass and its image in the view).
     avatar: bool,
+    /// egui's dithering (read when eframe starts).
+    pub dither: bool,
 }
 
 impl Off {
-    fn from_url() -> Self {
+    pub(super) fn from_url() -> Self {
         let list = url_param("off").unwrap_or_default();
         let has = |name: &str| list.split(',').any(|p| p.trim() == name);
         Self {
             panel: has("panel"),
             plot: has("plot"),
             avatar: has("avatar"),
+            dither: has("dither"),
         }
     }
 }

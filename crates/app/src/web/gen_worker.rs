@@ -108,11 +108,10 @@ struct LiveInput {
 impl LiveInput {
     /// Posts the frames that became showable, if any.
     fn post_shown(&mut self, hop_frames: usize) {
-        let fresh = self.synthesis.take_shown();
+        let mut fresh = self.synthesis.take_shown();
         if fresh.is_empty() {
             return;
         }
-        let mut fresh = fresh;
         apply_energy(&mut fresh, self.energy);
         let poses: Vec<Pose> = fresh.iter().map(|p| self.smoother.push(p)).collect();
         let first_frame = self.posted;

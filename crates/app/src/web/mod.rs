@@ -104,8 +104,7 @@ pub async fn start(
         .start(
             canvas,
             eframe::WebOptions {
-                dithering: !app::url_param("off")
-                    .is_some_and(|l| l.split(',').any(|p| p.trim() == "dither")),
+                dithering: !app::Off::from_url().dither,
                 ..Default::default()
             },
             Box::new(move |cc| {
