@@ -101,3 +101,20 @@ def export_checkpoint(
         ),
     )
     return export_generator(model, norm_stats(state), provenance, out_dir, name, dtype=dtype)
+
+
+def export_critic(path: Path, out_dir: Path, name: str, dtype: str = "f16") -> Path:
+    """The checkpoint's critic as `out_dir/NAME.critic.safetensors` (its state dict in `dtype`),
+    so that a later run can go on from the trained pair (`train.init_generator` with the
+    generator's export, `train.init_critic` with this) without a fresh critic's warm-up."""
+    from safetensors.torch import save_file
+
+    state = load_checkpoint(path)
+    if state.get("critic") is None:
+        raise CheckpointError(f"{path}: has no critic (a baseline run)")
+    torch_dtype = {"f32": torch.float32, "f16": torch.float16}[dtype]
+    tensors = {k: v.detach().to(torch_dtype).contiguous() for k, v in state["critic"].items()}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.critic.safetensors"
+    save_file(tensors, str(target), metadata={"step": str(state["step"])})
+    return target

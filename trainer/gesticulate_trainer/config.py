@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, make_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,32 +49,42 @@ class DataConfig:
     motion_scale: str = "dimension"
 
 
-# The generator's defaults live in one place, `model.GeneratorConfig`.
-_GENERATOR_DEFAULTS = GeneratorConfig()
+# The data decides these generator fields (the feature count and the pose size); every other
+# field of `model.GeneratorConfig` is a `[model]` key, with the default it has there.
+GENERATOR_FIELDS_FROM_DATA = ("audio_dim", "pose_dim")
 
 
-@dataclass
-class ModelConfig:
-    """Architecture (docs/DESIGN.md 5 and 6); the generator's part goes into the export manifest."""
+def _generator_fields() -> list[tuple[str, Any, Any]]:
+    return [
+        (f.name, f.type, field(default=f.default))
+        for f in fields(GeneratorConfig)
+        if f.name not in GENERATOR_FIELDS_FROM_DATA
+    ]
 
-    noise_dim: int = _GENERATOR_DEFAULTS.noise_dim
-    chunk_frames: int = _GENERATOR_DEFAULTS.chunk_frames
-    seed_frames: int = _GENERATOR_DEFAULTS.seed_frames
-    audio_hidden: int = _GENERATOR_DEFAULTS.audio_hidden
-    audio_out: int = _GENERATOR_DEFAULTS.audio_out
-    noise_hidden: int = _GENERATOR_DEFAULTS.noise_hidden
-    noise_out: int = _GENERATOR_DEFAULTS.noise_out
-    gru_hidden: int = _GENERATOR_DEFAULTS.gru_hidden
-    out_hidden: int = _GENERATOR_DEFAULTS.out_hidden
-    dropout: float = _GENERATOR_DEFAULTS.dropout
-    critic_branch_hidden: int = 32
-    critic_branch_out: int = 64
+
+_CRITIC_FIELDS: list[tuple[str, Any, Any]] = [
+    ("critic_branch_hidden", int, field(default=32)),
+    ("critic_branch_out", int, field(default=64)),
     # Output channels of the critic's six 1-D convolutions (kernels 3, 4, 3, 4, 3, 3; strides
     # 1, 2, 1, 2, 1, 1) and the widths of its head after the flattened convolutions.
-    critic_channels: list[int] = field(default_factory=lambda: [128, 256, 256, 512, 512, 1024])
-    critic_head: list[int] = field(default_factory=lambda: [256, 64])
+    (
+        "critic_channels",
+        list[int],
+        field(default_factory=lambda: [128, 256, 256, 512, 512, 1024]),
+    ),
+    ("critic_head", list[int], field(default_factory=lambda: [256, 64])),
     # > 0 feeds the critic's pose branch frame-to-frame differences too (times this scale).
-    critic_velocity_scale: float = 0.0
+    ("critic_velocity_scale", float, field(default=0.0)),
+]
+
+# Architecture (docs/DESIGN.md 5 and 6): the generator's hyper-parameters (derived from
+# `model.GeneratorConfig`, so they are listed once) and the critic's; the generator's part goes
+# into the export manifest.
+ModelConfig = make_dataclass(
+    "ModelConfig",
+    [*_generator_fields(), *_CRITIC_FIELDS],
+    namespace={"__doc__": "Architecture of the generator and the critic (`[model]` keys)."},
+)
 
 
 @dataclass
@@ -116,6 +126,10 @@ class TrainConfig:
     # chunk of a synthesis is (no continuity loss on them); the rest are teacher-forced: the
     # seed is the ground truth's first `seed_frames` frames, as in the authors' code.
     first_chunk_fraction: float = 0.1
+    # Fraction of the other windows seeded with the generator's own output for the chunk
+    # before (no gradient through it) instead of the ground truth: synthesis chains chunks on
+    # the model's own seeds, which teacher forcing (0, the authors' code) never trains on.
+    self_seed_fraction: float = 0.0
     # "auto": CUDA when present, else CPU; or "cpu", "cuda", "cuda:1".
     device: str = "auto"
     # torch.set_num_threads (0: leave torch's default).
@@ -123,6 +137,9 @@ class TrainConfig:
     # An export (NAME.json) whose generator weights a new run starts from, e.g. the bundled
     # model to fine-tune on another corpus; its architecture must match. "": random weights.
     init_generator: str = ""
+    # A critic written by `train --export --critic-dir` (NAME.critic.safetensors) that a new run
+    # starts from, to go on from a trained pair without a fresh critic's warm-up. "": random.
+    init_critic: str = ""
     log_every: int = 10
     checkpoint_every: int = 100
     eval_every: int = 100
@@ -159,7 +176,7 @@ class EvalConfig:
 @dataclass
 class Config:
     data: DataConfig = field(default_factory=DataConfig)
-    model: ModelConfig = field(default_factory=ModelConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)  # type: ignore[valid-type]
     train: TrainConfig = field(default_factory=TrainConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
 
@@ -168,19 +185,12 @@ class Config:
 
     def generator_config(self) -> GeneratorConfig:
         m = self.model
-        return GeneratorConfig(
-            audio_dim=len(self.data.features),
-            noise_dim=m.noise_dim,
-            chunk_frames=m.chunk_frames,
-            seed_frames=m.seed_frames,
-            audio_hidden=m.audio_hidden,
-            audio_out=m.audio_out,
-            noise_hidden=m.noise_hidden,
-            noise_out=m.noise_out,
-            gru_hidden=m.gru_hidden,
-            out_hidden=m.out_hidden,
-            dropout=m.dropout,
-        )
+        configured = {
+            f.name: getattr(m, f.name)
+            for f in fields(GeneratorConfig)
+            if f.name not in GENERATOR_FIELDS_FROM_DATA
+        }
+        return GeneratorConfig(audio_dim=len(self.data.features), **configured)
 
     def critic_config(self) -> CriticConfig:
         m = self.model
@@ -256,6 +266,8 @@ def _check(config: Config) -> None:
         problems.append("model.seed_frames must be between 0 and model.chunk_frames")
     if not 0 <= t.first_chunk_fraction <= 1:
         problems.append("train.first_chunk_fraction must be within [0, 1]")
+    if not 0 <= t.self_seed_fraction <= 1:
+        problems.append("train.self_seed_fraction must be within [0, 1]")
     if not 0 < e.kde_grid_min < e.kde_grid_max:
         problems.append("eval.kde_grid_min must be positive and below eval.kde_grid_max")
     for key in ("train.lr_generator", "train.lr_critic"):

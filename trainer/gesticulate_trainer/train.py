@@ -186,6 +186,24 @@ def init_from_export(
     return True
 
 
+def init_critic(critic: Critic, path: Path) -> None:
+    """Loads a critic exported with `train --export --critic-dir` (train.init_critic); its
+    architecture (and the motion scale it was trained on) must be this run's."""
+    from safetensors.torch import load_file
+
+    try:
+        tensors = load_file(str(path))
+    except (OSError, ValueError) as error:
+        raise TrainError(f"train.init_critic: cannot read {path}: {error}") from error
+    own = critic.state_dict()
+    if set(tensors) != set(own) or any(tensors[k].shape != own[k].shape for k in own):
+        raise TrainError(
+            f"train.init_critic: {path} is a critic of another architecture than this run's "
+            "model section gives"
+        )
+    critic.load_state_dict({k: v.to(own[k].dtype) for k, v in tensors.items()})
+
+
 def describe_corpus(dataset: Path) -> str:
     """What the dataset was prepared from, for the manifest's provenance, naming no absolute
     path: the synthetic corpus' generator settings when `prepare` read one, else folder names."""
@@ -272,8 +290,16 @@ class Trainer:
             )
         self.train_split = load_split(dataset, "train")
         self.dev_split = load_split(dataset, "dev")
+        # Self-seeded windows need the chunk before them too: the sampler then draws windows of
+        # one chunk plus one hop, the previous chunk and the chunk trained on overlapping by the
+        # seed frames, as they do in synthesis.
+        m = config.model
+        self.hop = m.chunk_frames - m.seed_frames
         self.sampler = WindowSampler(
-            self.train_split, self.stats, self.features, config.model.chunk_frames
+            self.train_split,
+            self.stats,
+            self.features,
+            m.chunk_frames + (self.hop if t.self_seed_fraction > 0 else 0),
         )
         self.wgan = t.objective == "wgan"
 
@@ -286,6 +312,10 @@ class Trainer:
         self.generator.set_constant_dims(self.stats.motion_constant)
         self.generator.to(self.device)
         self.critic = Critic(config.critic_config()).to(self.device) if self.wgan else None
+        if t.init_critic:
+            if self.critic is None:
+                raise TrainError('train.init_critic needs train.objective = "wgan"')
+            init_critic(self.critic, Path(t.init_critic))
         betas = (t.adam_beta1, t.adam_beta2)
         self.opt_g = torch.optim.Adam(self.generator.parameters(), lr=t.lr_generator, betas=betas)
         self.opt_c = (
@@ -315,14 +345,48 @@ class Trainer:
 
     # -- one step -------------------------------------------------------------------------
 
-    def _batch(self, iteration: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        t = self.config.train
+    def _batch(
+        self, iteration: int
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(audio, real, is_first, seed) of this process's part of a training batch."""
+        t, m = self.config.train, self.config.model
         per = t.batch_size // self.dist.world_size
         part = slice(self.dist.rank * per, (self.dist.rank + 1) * per)
         audio, motion, first = self.sampler.batch(
             t.seed, self.step, iteration, t.batch_size, t.first_chunk_fraction, part
         )
-        return audio.to(self.device), motion.to(self.device), first.to(self.device)
+        audio, motion, first = audio.to(self.device), motion.to(self.device), first.to(self.device)
+        if t.self_seed_fraction <= 0:
+            return audio, motion, first, seed_poses(motion, first, m.seed_frames)
+        return self._self_seeded(iteration, audio, motion, first)
+
+    def _self_seeded(
+        self, iteration: int, audio: torch.Tensor, motion: torch.Tensor, first: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """From windows of a chunk plus a hop: the last chunk of each window, seeded with the
+        ground truth or, for a `train.self_seed_fraction` of them, with the generator's own
+        output for the chunk before (as synthesis chains chunks); a first-chunk window keeps
+        its start (zero seed)."""
+        t, m = self.config.train, self.config.model
+        frames, s = m.chunk_frames, m.seed_frames
+        rows = torch.arange(len(motion), device=motion.device)
+        start = torch.where(first, 0, self.hop)
+        index = start[:, None] + torch.arange(frames, device=motion.device)[None, :]
+        cur_audio, real = audio[rows[:, None], index], motion[rows[:, None], index]
+        seed = seed_poses(real, first, s)
+        rng = np.random.default_rng([t.seed, self.step, iteration, 1])
+        own = torch.from_numpy(rng.random(len(real)) < t.self_seed_fraction).to(first.device)
+        own &= ~first
+        if own.any():
+            prev_motion = motion[own, :frames]
+            with torch.no_grad():
+                previous = self.g_model(
+                    audio[own, :frames],
+                    self._noise(int(own.sum())),
+                    seed_poses(prev_motion, torch.zeros_like(first[own]), s),
+                )
+            seed[own, :s] = previous[:, self.hop :]
+        return cur_audio, real, first, seed
 
     def _noise(self, batch: int) -> torch.Tensor:
         return torch.randn(batch, self.config.model.noise_dim, generator=self.noise).to(self.device)
@@ -340,8 +404,9 @@ class Trainer:
             # critic-only updates before the run's first generator update.
             warmup = t.critic_warmup if self.step == 0 else 0
             for i in range(warmup + t.n_critic):
-                audio, real, first = self._batch(i - warmup if i >= warmup else t.n_critic + i)
-                seed = seed_poses(real, first, s)
+                audio, real, first, seed = self._batch(
+                    i - warmup if i >= warmup else t.n_critic + i
+                )
                 with torch.no_grad():
                     fake = self.g_model(audio, self._noise(len(real)), seed)
                 alpha = losses.interpolation_alpha(len(real), t.gp_alpha, self.noise, self.device)
@@ -369,8 +434,7 @@ class Trainer:
             adversarial = losses.generator_adversarial_loss(self.critic(audio, fake))
             self.critic.requires_grad_(True)
         else:
-            audio, real, first = self._batch(0)
-            seed = seed_poses(real, first, s)
+            audio, real, first, seed = self._batch(0)
             z = torch.zeros(len(real), self.config.model.noise_dim, device=self.device)
             fake = self.g_model(audio, z, seed)
             adversarial = losses.reconstruction_loss(fake, real, t.objective)

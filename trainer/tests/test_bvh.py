@@ -4,17 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import find_shared_asset
 
 from gesticulate_trainer import bvh, rotations, skeleton
 
-MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
-
 
 def need(name: str) -> Path:
-    path = MOTION_DIR / name
-    if not path.is_file():
-        pytest.skip(f"test asset {path} is absent")
-    return path
+    return find_shared_asset(f"motion/{name}")
 
 
 def test_reads_cmu_pirouette():

@@ -30,6 +30,19 @@ def test_default_architecture_is_the_papers():
     assert Critic(two.critic_config()).audio_net[0].in_features == 2
 
 
+def test_every_generator_hyper_parameter_is_a_model_key_that_reaches_the_generator():
+    from dataclasses import fields
+
+    from gesticulate_trainer.config import GENERATOR_FIELDS_FROM_DATA
+
+    for f in fields(GeneratorConfig):
+        if f.name in GENERATOR_FIELDS_FROM_DATA:
+            continue
+        bumped = f.default + (0.1 if isinstance(f.default, float) else 1)
+        config = load_config(None, [f"model.{f.name}={bumped}"])
+        assert getattr(config.generator_config(), f.name) == bumped, f.name
+
+
 def test_overrides_are_typed():
     c = load_config(
         None,

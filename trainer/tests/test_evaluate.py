@@ -16,13 +16,7 @@ from gesticulate_trainer.model import Generator
 from gesticulate_trainer.synthesis import chunk_count, crossfade_weights, synthesize
 from gesticulate_trainer.train import train
 
-
-@pytest.fixture(scope="module", autouse=True)
-def _threads():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_synthesis_chains_chunks_and_crossfades_the_overlap():

@@ -1,7 +1,6 @@
 """`inspect`: pictures and statistics of a BVH file or a corpus folder."""
 
 import json
-from pathlib import Path
 
 import pytest
 from _training_data import need_corpus_tools
@@ -9,7 +8,6 @@ from _training_data import need_corpus_tools
 from gesticulate_trainer.cli import main
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
-MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
 PNG_MAGIC = b"\x89PNG"
 
 
@@ -40,10 +38,8 @@ def test_folder_statistics(corpus, capsys):
     assert "gesture units per family" in out and "labelled apex - peak" in out
 
 
-def test_any_bvh_can_be_drawn(tmp_path, capsys):
-    path = MOTION_DIR / "cmu_pirouette.bvh"
-    if not path.is_file():
-        pytest.skip(f"test asset {path} is absent")
+def test_any_bvh_can_be_drawn(tmp_path, capsys, shared_asset):
+    path = shared_asset("motion/cmu_pirouette.bvh")
     gif, strip = tmp_path / "a.gif", tmp_path / "b.png"
     assert main(["inspect", str(path), "--gif", str(gif), "--seconds", "0.3"]) == 0
     assert gif.read_bytes()[:3] == b"GIF"

@@ -1,13 +1,10 @@
 """Forward kinematics of the model skeleton and of BVH files."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from gesticulate_trainer import bvh, kinematics, skeleton
 
-MOTION_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
 P = kinematics.MODEL_POINT_NAMES.index
 
 
@@ -54,11 +51,8 @@ def test_bvh_fk_agrees_with_model_fk():
     assert len(bones) == 15
 
 
-def test_cmu_pirouette_has_a_plausible_body():
-    path = MOTION_DIR / "cmu_pirouette.bvh"
-    if not path.is_file():
-        pytest.skip(f"test asset {path} is absent")
-    clip = bvh.read_bvh(path)
+def test_cmu_pirouette_has_a_plausible_body(shared_asset):
+    clip = bvh.read_bvh(shared_asset("motion/cmu_pirouette.bvh"))
     pts, _ = kinematics.bvh_points_cm(clip)
     names = [j.name for j in clip.joints]
     head, foot = pts[:, names.index("head")], pts[:, names.index("rFoot")]

@@ -2,7 +2,6 @@
 
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -206,13 +205,9 @@ def test_motion_much_shorter_than_audio_is_reported(corpus, tmp_path):
     assert clean["warnings"] == []
 
 
-def test_reads_the_full_51_joint_takeuchi_hierarchy_at_100_fps(corpus, tmp_path):
+def test_reads_the_full_51_joint_takeuchi_hierarchy_at_100_fps(corpus, tmp_path, shared_asset):
     """A file shaped like the real corpus: 51 joints, ZXY channels, 100 fps."""
-    hierarchy_path = (
-        Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "motion"
-    ) / "takeuchi_hierarchy_full.txt"
-    if not hierarchy_path.is_file():
-        pytest.skip(f"test asset {hierarchy_path} is absent")
+    hierarchy_path = shared_asset("motion/takeuchi_hierarchy_full.txt")
     full = bvh.read_bvh(hierarchy_path, require_motion=False)
     source_id = sorted(corpus.glob("gesture*.bvh"))[0].stem.removeprefix("gesture")
     take = bvh.model_rotvecs(bvh.read_bvh(corpus / f"gesture{source_id}.bvh"))

@@ -8,17 +8,17 @@ every clip). The figures are printed per clip.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from gesticulate_trainer.features import REPO_ROOT, pitch_track
+from gesticulate_trainer.features import pitch_track
 
 parselmouth = pytest.importorskip("parselmouth")
 
-SPEECH_DIR = REPO_ROOT.parent / "shared" / "data" / "speech"
 F0_TOLERANCE_ST = 1.0
 POOLED_F0_AGREEMENT = 0.95
 CLIP_F0_AGREEMENT = 0.90
@@ -65,10 +65,13 @@ def compare(wav: Path) -> Agreement:
     )
 
 
-def test_f0_and_voicing_agree_with_praat(capsys: pytest.CaptureFixture[str]) -> None:
-    clips = sorted(SPEECH_DIR.glob("*.wav"))
+def test_f0_and_voicing_agree_with_praat(
+    capsys: pytest.CaptureFixture[str], shared_asset: Callable[[str], Path]
+) -> None:
+    speech = shared_asset("speech")
+    clips = sorted(speech.glob("*.wav"))
     if not clips:
-        pytest.skip(f"no speech clips in {SPEECH_DIR}")
+        pytest.fail(f"no speech clips in {speech}")
     results = [compare(wav) for wav in clips]
     with capsys.disabled():
         print("\nF0 vs Praat: clip, frames, F0 within 1 st (both voiced), voicing agreement")

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _training_data import need_corpus_tools
+from conftest import find_shared_asset
 
 from gesticulate_trainer import bvh, motion_stats, resample, rotations
 from gesticulate_trainer.features import (
@@ -15,14 +16,9 @@ from gesticulate_trainer.features import (
 from gesticulate_trainer.synth import gestures, poses
 from gesticulate_trainer.synth.corpus import CorpusConfig, build_corpus
 
-SPEECH_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "speech"
-
 
 def need_speech(name: str) -> Path:
-    path = SPEECH_DIR / name
-    if not path.is_file():
-        pytest.skip(f"test asset {path} is absent")
-    return path
+    return find_shared_asset(f"speech/{name}")
 
 
 @pytest.fixture(scope="module")

@@ -22,13 +22,7 @@ from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.synthesis import synthesize
 from gesticulate_trainer.train import Trainer, TrainError, train
 
-
-@pytest.fixture(scope="module", autouse=True)
-def _threads():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")
@@ -342,3 +336,72 @@ def test_critic_warmup_runs_extra_critic_updates_before_the_first_generator_step
     assert critic_updates() == n + 3
     trainer.train_step()
     assert critic_updates() == 2 * n + 3
+
+
+def test_self_seeded_windows_are_seeded_with_the_generators_own_previous_chunk(dataset, tmp_path):
+    """With train.self_seed_fraction = 1 every window that is not a file start is the last chunk
+    of a chunk-plus-hop window, seeded with what the generator made of the chunk before it
+    (its last seed frames), as synthesis chains chunks; at 0 the seed is the ground truth."""
+    config = tiny_config(dataset, "train.self_seed_fraction=1.0", "train.first_chunk_fraction=0.2")
+    trainer = Trainer(config, tmp_path / "self-seed", progress=False)
+    trainer.generator.eval()
+    m = config.model
+    hop, s = m.chunk_frames - m.seed_frames, m.seed_frames
+    assert trainer.sampler.chunk_frames == m.chunk_frames + hop
+    t = config.train
+    per = slice(0, t.batch_size)
+    audio_all, motion_all, first = trainer.sampler.batch(
+        t.seed, 0, 0, t.batch_size, t.first_chunk_fraction, per
+    )
+    noise_state = trainer.noise.get_state()
+    audio, real, got_first, seed = trainer._batch(0)
+    assert torch.equal(got_first, first) and first.any() and (~first).any()
+    own = ~first
+    assert torch.equal(real[own], motion_all[own, hop:])
+    assert torch.equal(audio[own], audio_all[own, hop:])
+    assert torch.equal(real[first], motion_all[first, : m.chunk_frames])
+    assert torch.all(seed[first] == 0)
+    # Replay the generator on the chunk before, with the same noise.
+    trainer.noise.set_state(noise_state)
+    prev = motion_all[own, : m.chunk_frames]
+    prev_seed = torch.zeros_like(prev)
+    prev_seed[:, :s] = prev[:, :s]
+    with torch.no_grad():
+        expected = trainer.generator(
+            audio_all[own, : m.chunk_frames], trainer._noise(int(own.sum())), prev_seed
+        )[:, hop:]
+    torch.testing.assert_close(seed[own, :s], expected)
+    assert torch.all(seed[:, s:] == 0)
+    assert not torch.allclose(seed[own, :s], real[own, :s]), "seeds are not the ground truth"
+
+    teacher = Trainer(tiny_config(dataset), tmp_path / "teacher", progress=False)
+    _, real0, first0, seed0 = teacher._batch(0)
+    assert torch.equal(seed0[~first0, :s], real0[~first0, :s])
+
+
+def test_a_run_can_go_on_from_an_exported_generator_and_critic(wgan_run, dataset, tmp_path):
+    """`train --export --critic-dir` writes the critic beside the export; a new run with
+    train.init_generator and train.init_critic starts from both (f16-rounded); a critic of
+    another architecture or a missing file is refused, naming it."""
+    run, _ = wgan_run
+    out = tmp_path / "export"
+    args = ["train", "--run-dir", str(run), "--resume", "--quiet", "--export", str(out)]
+    assert main([*args, "--dtype", "f16", "--critic-dir", str(out)]) == 0
+    critic_file = out / "default.critic.safetensors"
+    saved = load_file(str(critic_file))
+    trained = load_checkpoint(run / "last.pt")["critic"]
+    assert set(saved) == set(trained) and all(v.dtype == torch.float16 for v in saved.values())
+    sets = (f'train.init_generator="{out / "default.json"}"', f'train.init_critic="{critic_file}"')
+    trainer = Trainer(tiny_config(dataset, *sets), tmp_path / "go-on", progress=False)
+    for name, tensor in trainer.critic.state_dict().items():
+        assert torch.equal(tensor, saved[name].float()), name
+    fresh = Trainer(tiny_config(dataset), tmp_path / "fresh", progress=False)
+    assert not torch.equal(
+        fresh.critic.state_dict()["head.0.weight"], trainer.critic.state_dict()["head.0.weight"]
+    )
+    wider = tiny_config(dataset, sets[1], "model.critic_branch_out=8")
+    with pytest.raises(TrainError, match="another architecture"):
+        Trainer(wider, tmp_path / "wider", progress=False)
+    missing = tiny_config(dataset, f'train.init_critic="{tmp_path / "none.safetensors"}"')
+    with pytest.raises(TrainError, match="cannot read"):
+        Trainer(missing, tmp_path / "missing", progress=False)

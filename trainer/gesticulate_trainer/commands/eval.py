@@ -17,9 +17,9 @@ from gesticulate_trainer.evaluate import (
     Model,
     evaluate_models,
     model_from_checkpoint,
-    write_report,
 )
 from gesticulate_trainer.export import NormStats, load_exported
+from gesticulate_trainer.report import write_report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -16,6 +16,7 @@ from gesticulate_trainer.checkpoint import (
     CheckpointError,
     checkpoint_config,
     export_checkpoint,
+    export_critic,
     load_checkpoint,
 )
 from gesticulate_trainer.config import DEFAULT_CONFIG_PATH, ConfigError, load_config
@@ -65,6 +66,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--dtype", choices=("f32", "f16"), default="f32", help="export dtype")
     parser.add_argument(
         "--golden-dir", type=Path, help="move the exported golden file into this folder"
+    )
+    parser.add_argument(
+        "--critic-dir",
+        type=Path,
+        metavar="DIR",
+        help="with --export, also write the checkpoint's critic (in --dtype) as "
+        "DIR/NAME.critic.safetensors, for train.init_critic",
     )
     parser.add_argument(
         "--evaluation",
@@ -143,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
             target = args.golden_dir / paths["golden"].name
             shutil.move(str(paths["golden"]), target)
             paths["golden"] = target
+        if args.critic_dir is not None:
+            paths["critic"] = export_critic(source, args.critic_dir, args.name, args.dtype)
         print(f"exported {source}:")
         for path in paths.values():
             print(f"  {path}")
