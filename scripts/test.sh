@@ -33,6 +33,17 @@ step "set-up (scripts/setup.sh)"
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
 
+# The real test assets (speech, avatars, motion capture) live outside the repository. Tests that
+# need them skip where they are absent, except here: a run without them must fail, not pass by
+# skipping (GESTICULATE_REQUIRE_DATA=1 makes every such test fail instead of skip).
+export GESTICULATE_DATA_DIR="${GESTICULATE_DATA_DIR:-$(cd "$ROOT/.." && pwd)/shared/data}"
+export GESTICULATE_REQUIRE_DATA="${GESTICULATE_REQUIRE_DATA:-1}"
+if [ "$GESTICULATE_REQUIRE_DATA" = 1 ] && [ ! -d "$GESTICULATE_DATA_DIR/speech" ]; then
+  echo "test.sh: the shared test data is missing: no $GESTICULATE_DATA_DIR/speech" \
+    "(set GESTICULATE_DATA_DIR to its folder, or GESTICULATE_REQUIRE_DATA=0 to skip those tests)" >&2
+  exit 1
+fi
+
 step "rustfmt"
 cargo fmt --all -- --check
 

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use gesticulate_tests::repo_root;
+use test_support::repo_root;
 
 fn wgsl_files() -> Vec<PathBuf> {
     let dir = repo_root().join("shaders");

@@ -10,8 +10,11 @@ import { chromium } from 'playwright-core';
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 export const ROOT = path.resolve(HERE, '..', '..');
 export const DIST = path.join(ROOT, 'web', 'dist');
-/// Third-party test assets (speech, avatars) live beside the project, never inside it.
-export const DATA = path.resolve(ROOT, '..', 'shared', 'data');
+/// Third-party test assets (speech, avatars) live beside the project, never inside it
+/// (`GESTICULATE_DATA_DIR` moves them).
+export const DATA = process.env.GESTICULATE_DATA_DIR
+  ? path.resolve(process.env.GESTICULATE_DATA_DIR)
+  : path.resolve(ROOT, '..', 'shared', 'data');
 /// Screenshots, downloads and generated audio.
 export const ARTIFACTS = path.join(ROOT, 'target', 'web-tests');
 fs.mkdirSync(ARTIFACTS, { recursive: true });
@@ -37,9 +40,15 @@ export function hasDist() {
   return fs.existsSync(path.join(DIST, 'index.html')) && fs.existsSync(path.join(DIST, 'pkg'));
 }
 
+/// A shared asset's path, or null (the test skips) where it is absent; under
+/// GESTICULATE_REQUIRE_DATA=1 (scripts/test.sh) an absent asset is an error instead.
 export function dataFile(rel) {
   const p = path.join(DATA, rel);
-  return fs.existsSync(p) ? p : null;
+  if (fs.existsSync(p)) return p;
+  if (process.env.GESTICULATE_REQUIRE_DATA === '1') {
+    throw new Error(`GESTICULATE_REQUIRE_DATA=1 but the shared test asset ${rel} is absent (looked in ${DATA})`);
+  }
+  return null;
 }
 
 /// Serves web/dist at /, ../shared/data at /__data/, target/web-tests at /__gen/.

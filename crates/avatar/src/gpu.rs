@@ -40,8 +40,8 @@ pub enum RenderError {
         height: u32,
         limit: u32,
     },
-    #[error("reading back from the GPU failed: {0}")]
-    Readback(String),
+    #[error(transparent)]
+    Readback(#[from] gpu_device::ReadbackError),
 }
 
 #[repr(C)]
@@ -684,7 +684,7 @@ impl AvatarRenderer {
         let mut encoder = device.create_command_encoder(&Default::default());
         encoder.copy_buffer_to_buffer(&self.skinned, 0, &staging, 0, size);
         queue.submit([encoder.finish()]);
-        let bytes = crate::headless::read_buffer(device, &staging)?;
+        let bytes = gpu_device::read_bytes(device, &staging)?;
         let vertices: &[GpuSkinnedVertex] = bytemuck::cast_slice(&bytes);
         Ok(vertices
             .iter()

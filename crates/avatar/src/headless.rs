@@ -1,5 +1,6 @@
-//! Headless rendering: a device without a window, offscreen frames read back as RGBA, PNG
-//! encoding and contact sheets (a grid of frames in one image).
+//! Headless rendering: offscreen frames read back as RGBA, PNG encoding and contact sheets (a
+//! grid of frames in one image). The device comes from the caller (`gpu_device::headless_device`
+//! natively).
 
 use std::path::Path;
 
@@ -11,55 +12,6 @@ use crate::retarget::Retarget;
 
 /// The offscreen colour format (sRGB, so the shader's linear colours are encoded for PNG).
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-
-/// Why no GPU device could be had.
-#[derive(Debug, thiserror::Error)]
-pub enum DeviceError {
-    #[error("no GPU adapter ({0}); for software rendering install Mesa's lavapipe and set WGPU_BACKEND=vulkan")]
-    NoAdapter(String),
-    #[error("the adapter refused a device: {0}")]
-    NoDevice(String),
-}
-
-/// A device and queue for headless work, honouring `WGPU_BACKEND` and friends.
-pub fn device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), DeviceError> {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-        power_preference: wgpu::PowerPreference::HighPerformance,
-        ..Default::default()
-    }))
-    .map_err(|e| DeviceError::NoAdapter(e.to_string()))?;
-    let info = adapter.get_info();
-    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        label: Some("gesticulate headless"),
-        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
-        ..Default::default()
-    }))
-    .map_err(|e| DeviceError::NoDevice(e.to_string()))?;
-    Ok((device, queue, info))
-}
-
-/// Maps a `MAP_READ` buffer and returns its bytes (waits for the GPU).
-pub fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RenderError> {
-    let slice = buffer.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    let bytes = slice
-        .get_mapped_range()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .to_vec();
-    buffer.unmap();
-    Ok(bytes)
-}
 
 /// An 8-bit RGBA image, rows top to bottom.
 #[derive(Debug, Clone, PartialEq)]
@@ -357,7 +309,7 @@ impl OffscreenAvatar {
             },
         );
         queue.submit([encoder.finish()]);
-        let bytes = read_buffer(device, &self.readback)?;
+        let bytes = gpu_device::read_bytes(device, &self.readback)?;
         let row = (self.width * 4) as usize;
         let mut rgba8 = Vec::with_capacity(row * self.height as usize);
         for y in 0..self.height as usize {

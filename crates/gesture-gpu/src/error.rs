@@ -5,14 +5,12 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum GpuError {
-    #[error("no GPU adapter found ({0}); use the CPU generator instead")]
-    NoAdapter(String),
-    #[error("requesting a device from {adapter}: {reason}")]
-    RequestDevice { adapter: String, reason: String },
+    #[error("{0}; use the CPU generator instead")]
+    Device(#[from] gpu_device::DeviceError),
     #[error("the GPU generator does not support this architecture: {0}")]
     Unsupported(String),
     #[error("reading results back from the GPU: {0}")]
-    Readback(String),
+    Readback(#[from] gpu_device::ReadbackError),
     #[error(transparent)]
     Model(#[from] ModelError),
 }

@@ -33,7 +33,7 @@
 //! where the data dependence demands (the recurrence: 1 per step; the MLPs' and projection's
 //! staging; the LayerNorm reduction). Where the device has subgroup operations with one fixed
 //! width (lavapipe), the recurrence shares the state among lanes with subgroup broadcasts
-//! instead of a memory read per quad and lane (see [`recurrent`]); [`headless_device`] asks
+//! instead of a memory read per quad and lane (see [`recurrent`]); `gpu_device::headless_device` asks
 //! for the feature. Elsewhere (the browser, where SwiftShader compiles every pipeline when the
 //! page starts) the kernels are generated in their compact [`Form`], loops kept as loops.
 //! The same kernels give real GPUs hundreds to thousands of invocations per dispatch.
@@ -45,7 +45,6 @@
 //! (`gru_seed.wgsl`) plus dispatches 3 to 8 per chunk (see the `sequence` module).
 
 mod codegen;
-mod device;
 mod error;
 pub mod input;
 pub mod layout;
@@ -55,8 +54,6 @@ pub mod project;
 pub mod recurrent;
 mod sequence;
 
-use std::sync::mpsc;
-
 use gesture_model::generator::check_input;
 use gesture_model::manifest::Architecture;
 use gesture_model::weights::GeneratorWeights;
@@ -64,7 +61,6 @@ use gesture_model::{ChunkGenerator, ChunkInput, ModelError, SequenceChunk};
 use wgpu::util::DeviceExt;
 
 pub use codegen::Form;
-pub use device::{headless_device, headless_device_with, HeadlessDevice};
 pub use error::GpuError;
 use layout::{input_layout, pack, Dims, InputLayout, WeightFormat};
 pub use sequence::{
@@ -574,11 +570,18 @@ impl GpuGenerator {
         self.max_batch
     }
 
-    /// Normalised poses (`frames x 36` each) for a batch of chunks.
+    /// Normalised poses (`frames x 36` each) for a batch of chunks, blocking until the GPU is
+    /// done (native callers: a browser cannot block, it awaits [`GpuGenerator::run_async`]).
     pub fn run(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
+        pollster::block_on(self.run_async(inputs))
+    }
+
+    /// [`GpuGenerator::run`], awaiting each batch's read-back instead of blocking on it.
+    pub async fn run_async(&mut self, inputs: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
         let mut out = Vec::with_capacity(inputs.len());
-        for batch in inputs.chunks(self.max_batch) {
-            out.extend(self.run_batch(batch)?);
+        for batch in inputs.chunks(self.max_batch.max(1)) {
+            let bytes = self.submit(batch)?;
+            out.extend(self.read_poses(&self.staging, bytes).await?);
         }
         Ok(out)
     }
@@ -610,33 +613,23 @@ impl GpuGenerator {
         self.queue.submit([encoder.finish()]);
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
+            .map_err(|e| GpuError::Readback(gpu_device::ReadbackError::Poll(e.to_string())))?;
         Ok(())
     }
 
-    fn run_batch(&mut self, batch: &[ChunkInput]) -> Result<Vec<Vec<f32>>, GpuError> {
-        let bytes = self.submit(batch)?;
-        self.read_poses(&self.staging, bytes)
-    }
-
-    /// Waits for the submitted work, maps the first `bytes` of `staging` (a `MAP_READ` buffer
-    /// the last submission copied poses into) and decodes them per chunk.
-    fn read_poses(&self, staging: &wgpu::Buffer, bytes: u64) -> Result<Vec<Vec<f32>>, GpuError> {
+    /// Awaits the submitted work, maps the first `bytes` of `staging` (a `MAP_READ` buffer the
+    /// last submission copied poses into) and decodes them per chunk.
+    async fn read_poses(
+        &self,
+        staging: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<Vec<f32>>, GpuError> {
         let slice = staging.slice(..bytes);
-        let (tx, rx) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = tx.send(result);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        gpu_device::map_read(&self.device, slice).await?;
         let outputs = {
             let view = slice
                 .get_mapped_range()
-                .map_err(|e| GpuError::Readback(e.to_string()))?;
+                .map_err(|e| GpuError::Readback(gpu_device::ReadbackError::Map(e.to_string())))?;
             self.decode(&view)
         };
         staging.unmap();
@@ -645,8 +638,8 @@ impl GpuGenerator {
 
     /// Uploads a batch (at most [`GpuGenerator::max_batch`] chunks) and submits its dispatches
     /// and the copy into [`GpuGenerator::readback_buffer`], without waiting. Returns the number
-    /// of bytes to map there; pass the mapped bytes to [`GpuGenerator::decode`]. For callers
-    /// that must map asynchronously (the browser); [`GpuGenerator::run`] does all of it.
+    /// of bytes to map there; pass the mapped bytes to [`GpuGenerator::decode`].
+    /// [`GpuGenerator::run_async`] does all of it.
     pub fn submit(&mut self, batch: &[ChunkInput]) -> Result<u64, GpuError> {
         let a = self.arch;
         if batch.len() > self.max_batch {

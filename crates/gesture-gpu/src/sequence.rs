@@ -202,7 +202,7 @@ impl GpuGenerator {
         let bytes = n as u64 * pose_bytes;
         encoder.copy_buffer_to_buffer(&res.poses, 0, &res.staging, 0, bytes);
         self.queue.submit([encoder.finish()]);
-        self.read_poses(&res.staging, bytes)
+        pollster::block_on(self.read_poses(&res.staging, bytes))
     }
 }
 

@@ -7,38 +7,29 @@
 use std::path::PathBuf;
 
 use gesture_gpu::layout::WeightFormat;
-use gesture_gpu::{
-    headless_device, headless_device_with, GpuGenerator, HeadlessDevice, SEQUENCE_SEGMENT_CHUNKS,
-};
+use gesture_gpu::{GpuGenerator, SEQUENCE_SEGMENT_CHUNKS};
 use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
 use gesture_model::{ChunkGenerator, CpuGenerator, Model, SequenceChunk};
+use gpu_device::{DeviceOptions, HeadlessDevice};
 
 /// Largest allowed |GPU - reference| per element, normalised units.
 const GPU_TOLERANCE: f32 = 1e-4;
 
 fn device() -> Option<HeadlessDevice> {
-    open(headless_device(true))
+    test_support::gpu_device_with(DeviceOptions {
+        validation: true,
+        ..DeviceOptions::default()
+    })
 }
 
 /// A device without subgroup operations: the generator's portable kernels.
 fn device_without_subgroups() -> Option<HeadlessDevice> {
-    open(headless_device_with(true, wgpu::Features::empty()))
-}
-
-fn open(device: Result<HeadlessDevice, gesture_gpu::GpuError>) -> Option<HeadlessDevice> {
-    match device {
-        Ok(device) => {
-            eprintln!("adapter: {} ({:?})", device.info.name, device.info.backend);
-            Some(device)
-        }
-        Err(error) if std::env::var("GESTICULATE_REQUIRE_GPU").as_deref() != Ok("1") => {
-            eprintln!("skipping: {error}");
-            None
-        }
-        Err(error) => panic!("GESTICULATE_REQUIRE_GPU=1 but {error}"),
-    }
+    test_support::gpu_device_with(DeviceOptions {
+        validation: true,
+        optional_features: wgpu::Features::empty(),
+    })
 }
 
 fn data(name: &str) -> PathBuf {

@@ -623,18 +623,10 @@ mod tests {
         assert!(err.to_string().contains("Foo"), "{err}");
     }
 
-    /// `../shared/data/<relative>` next to the repository, or `None` with a message.
+    /// The shared asset's text, or `None` (the test returns) where it is absent.
     fn shared_asset(relative: &str) -> Option<String> {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/data")
-            .join(relative);
-        match std::fs::read_to_string(&path) {
-            Ok(text) => Some(text),
-            Err(_) => {
-                eprintln!("skipping: shared test asset {relative} is absent");
-                None
-            }
-        }
+        let path = test_support::shared_asset(relative)?;
+        Some(std::fs::read_to_string(&path).expect("shared asset reads"))
     }
 
     #[test]

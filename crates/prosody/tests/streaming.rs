@@ -1,7 +1,5 @@
 //! Streaming and batch extraction give identical frames on the same samples, for any push sizes.
 
-use std::path::PathBuf;
-
 use prosody::wav::read_mono;
 use prosody::{
     expected_frames, extract_model_frames, extract_pitch_frames, ModelFrame, PitchFrame,
@@ -9,13 +7,7 @@ use prosody::{
 };
 
 fn speech(name: &str) -> Option<(Vec<f32>, u32)> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/speech")
-        .join(name);
-    if !path.is_file() {
-        eprintln!("skipping: shared test asset speech/{name} is absent");
-        return None;
-    }
+    let path = test_support::shared_asset(format!("speech/{name}"))?;
     let audio = read_mono(&path, 600.0).expect("shared speech clip decodes");
     Some((audio.samples, audio.sample_rate_hz))
 }

@@ -17,12 +17,13 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{
-    headless_device, GpuGenerator, DISPATCHES_PER_BATCH, SEQUENCE_DISPATCHES_PER_CHUNK,
+    GpuGenerator, DISPATCHES_PER_BATCH, SEQUENCE_DISPATCHES_PER_CHUNK,
     SEQUENCE_DISPATCHES_PER_SEGMENT, SEQUENCE_SEGMENT_CHUNKS,
 };
 use gesture_model::noise::random_chunk_inputs;
 use gesture_model::synth::{chunk_count, synthesize, Smoothing};
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model, ModelError};
+use gpu_device::{headless_device, DeviceOptions};
 use serde_json::{json, Map, Value};
 
 /// Benchmark the generator: WGSL on the adapter found, the fast CPU path, the CPU reference,
@@ -200,7 +201,7 @@ pub fn run(args: &BenchGeneratorArgs) -> Result<()> {
     // B=1 latency percentiles of the GPU and PyTorch rows, printed after the table.
     let mut spreads: Vec<(&str, Spread)> = Vec::new();
     // None with --no-gpu.
-    let device = (!args.no_gpu).then(|| headless_device(false));
+    let device = (!args.no_gpu).then(|| headless_device(DeviceOptions::default()));
     match &device {
         None => {}
         Some(Ok(d)) => {
@@ -453,7 +454,7 @@ const STAGE_NAMES: [&str; 8] = [
 /// `--profile-stage`: dispatch `stage` (0-based) back to back at B=1 for `seconds`, printing
 /// its mean time per dispatch.
 fn profile_stage(model: &Model, one: &[ChunkInput], stage: usize, seconds: f64) -> Result<()> {
-    let d = headless_device(false)?;
+    let d = headless_device(DeviceOptions::default())?;
     let mut gpu = GpuGenerator::new(&d.device, &d.queue, &model.weights, 1)?;
     warm_up(|| Ok(gpu.run_stage_repeated(one, stage, 1)?))?;
     let name = STAGE_NAMES[stage];

@@ -4,11 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use avatar::headless::{self, Image, OffscreenAvatar};
+use avatar::headless::{Image, OffscreenAvatar};
 use avatar::pose::{self, JointRotations, NamedPose};
 use avatar::{Avatar, Retarget};
 use clap::Args;
 use gesture_model::bvh;
+use gpu_device::{headless_device, DeviceOptions, HeadlessDevice};
 
 /// Render the avatar to PNG: a named pose, or a BVH clip as frames, one moment or a contact
 /// sheet.
@@ -154,8 +155,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps must be a positive number, not {}", args.fps);
     }
+    let named = NamedPose::from_name(&args.pose).with_context(|| {
+        let names: Vec<&str> = NamedPose::ALL.iter().map(|p| p.name()).collect();
+        format!("unknown pose {:?} (one of {})", args.pose, names.join(", "))
+    })?;
+    // One device for the generator and the renderer.
+    let gpu =
+        headless_device(DeviceOptions::default()).context("setting up the GPU for rendering")?;
     let clip = match &args.input {
-        Some(path) if is_wav(path) => Some(speech_clip(path, args)?),
+        Some(path) if is_wav(path) => Some(speech_clip(path, args, &gpu)?),
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
@@ -168,22 +176,18 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         None => None,
     };
-    let named = NamedPose::from_name(&args.pose).with_context(|| {
-        let names: Vec<&str> = NamedPose::ALL.iter().map(|p| p.name()).collect();
-        format!("unknown pose {:?} (one of {})", args.pose, names.join(", "))
-    })?;
 
     let (avatar, retarget) = load_avatar(args)?;
-    let (device, queue, info) = headless::device().context("setting up the GPU for rendering")?;
+    let (device, queue) = (&gpu.device, &gpu.queue);
     eprintln!(
         "gesticulate: rendering on {} ({:?})",
-        info.name, info.backend
+        gpu.info.name, gpu.info.backend
     );
     let (w, h) = args.size;
-    let mut off = OffscreenAvatar::new(&device, &queue, avatar, retarget, w, h)
+    let mut off = OffscreenAvatar::new(device, queue, avatar, retarget, w, h)
         .context("preparing the avatar for the GPU")?;
     let mut draw = |rotations: &JointRotations| {
-        off.render(&device, &queue, rotations)
+        off.render(device, queue, rotations)
             .context("rendering a frame")
     };
 
@@ -250,12 +254,12 @@ fn is_wav(path: &Path) -> bool {
 
 /// Gestures for speech: the generator's motion for `path` with `--seed` (smoothed like
 /// `gesticulate synth`'s default).
-fn speech_clip(path: &Path, args: &RenderArgs) -> Result<Clip> {
+fn speech_clip(path: &Path, args: &RenderArgs, gpu: &HeadlessDevice) -> Result<Clip> {
     use gesture_model::synth::{synthesize, Smoothing};
     let model = super::synth::load_model(args.model.as_deref())?;
     let features = super::synth::wav_features(path)?;
     let (mut generator, backend) =
-        super::synth::generator(&model, super::synth::GeneratorChoice::Auto, 1)?;
+        super::synth::generator_on(&model, super::synth::GeneratorChoice::Auto, 1, Some(gpu))?;
     let smoothing = Smoothing::ZeroPhase {
         cutoff_hz: gesture_model::filter::DEFAULT_CUTOFF_HZ,
     };
@@ -320,19 +324,10 @@ mod tests {
         (image.width, image.height)
     }
 
-    /// Whether a GPU adapter is there; without one the test is skipped, unless
-    /// `GESTICULATE_REQUIRE_GPU=1` (CI) makes that a failure.
+    /// Whether a GPU adapter is there (test-support skips without one, or fails under
+    /// `GESTICULATE_REQUIRE_GPU=1`).
     fn have_gpu() -> bool {
-        match headless::device() {
-            Ok(_) => true,
-            Err(error) if std::env::var_os("GESTICULATE_REQUIRE_GPU").is_some_and(|v| v == "1") => {
-                panic!("GESTICULATE_REQUIRE_GPU=1 but {error}")
-            }
-            Err(error) => {
-                eprintln!("skipping: {error}");
-                false
-            }
-        }
+        test_support::gpu_device().is_some()
     }
 
     /// Renders a pose, a BVH moment, a contact sheet and a frame sequence (skips without a
@@ -400,12 +395,9 @@ mod tests {
     /// Speech input runs the generator: different seeds give different pictures.
     #[test]
     fn renders_speech_with_a_seed() {
-        let wav = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/data/speech/arctic_a0009.wav");
-        if !wav.is_file() {
-            eprintln!("skipping: shared test asset speech/arctic_a0009.wav is absent");
+        let Some(wav) = test_support::shared_asset("speech/arctic_a0009.wav") else {
             return;
-        }
+        };
         if !have_gpu() {
             return;
         }

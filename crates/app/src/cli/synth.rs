@@ -4,11 +4,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use gesture_gpu::{headless_device, GpuGenerator};
+use gesture_gpu::{GpuError, GpuGenerator};
 use gesture_model::filter::DEFAULT_CUTOFF_HZ;
 use gesture_model::skeleton::MODEL_JOINTS;
 use gesture_model::synth::{synthesize, Pose, PostProcess, Smoothing};
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, MOTION_FPS};
+use gpu_device::{headless_device, DeviceOptions, HeadlessDevice};
 use prosody::ProsodyConfig;
 
 /// Longest input accepted, in seconds.
@@ -112,11 +113,23 @@ impl GeneratorChoice {
     }
 }
 
-/// The generator `choice` names (see [`GeneratorChoice`]), with a description for reports.
+/// The generator `choice` names (see [`GeneratorChoice`]), with a description for reports;
+/// `Auto` opens a headless device for the GPU generator.
 pub fn generator(
     model: &Model,
     choice: GeneratorChoice,
     max_batch: usize,
+) -> Result<(Box<dyn ChunkGenerator>, String)> {
+    generator_on(model, choice, max_batch, None)
+}
+
+/// [`generator`], with `Auto` using `device` when given (a caller that renders too opens one
+/// device for both) instead of opening its own.
+pub fn generator_on(
+    model: &Model,
+    choice: GeneratorChoice,
+    max_batch: usize,
+    device: Option<&HeadlessDevice>,
 ) -> Result<(Box<dyn ChunkGenerator>, String)> {
     let fast = || -> Result<(Box<dyn ChunkGenerator>, String)> {
         let generator = FastGenerator::new(&model.weights, max_batch)?;
@@ -133,10 +146,16 @@ pub fn generator(
         GeneratorChoice::Cpu => return fast(),
         GeneratorChoice::Auto => {}
     }
-    let gpu = headless_device(false).and_then(|d| {
-        let generator = GpuGenerator::new(&d.device, &d.queue, &model.weights, max_batch)?;
-        Ok((generator, d.info.name))
-    });
+    let on = |d: &HeadlessDevice| {
+        GpuGenerator::new(&d.device, &d.queue, &model.weights, max_batch)
+            .map(|generator| (generator, d.info.name.clone()))
+    };
+    let gpu = match device {
+        Some(d) => on(d),
+        None => headless_device(DeviceOptions::default())
+            .map_err(GpuError::from)
+            .and_then(|d| on(&d)),
+    };
     match gpu {
         Ok((generator, name)) => Ok((Box::new(generator), format!("GPU ({name})"))),
         Err(error) => {

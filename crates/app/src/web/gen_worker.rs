@@ -30,6 +30,7 @@ use std::collections::HashMap;
 use std::rc::Rc;
 use std::sync::Arc;
 
+use gesture_gpu::GpuGenerator;
 use gesture_model::energy::apply_energy;
 use gesture_model::filter::{lowpass_frames, CausalSmoother, DEFAULT_CUTOFF_HZ};
 use gesture_model::manifest::Manifest;
@@ -44,7 +45,6 @@ use wasm_bindgen::prelude::*;
 use crate::live_pacing::every_frames_for;
 
 use super::clock::{now_ms, sleep_ms};
-use super::gpu_generator::WebGpuGenerator;
 use super::protocol::{FromWorker, ProbeReport, ToWorker};
 
 /// Generator batches the GPU buffers are sized for.
@@ -62,7 +62,8 @@ pub fn make_cpu_generator(
 
 /// The model on the GPU when there is one, else on the CPU.
 struct Generators {
-    gpu: Option<WebGpuGenerator>,
+    /// Awaited with `run_async`: the worker must not block while the GPU works.
+    gpu: Option<GpuGenerator>,
     cpu: Box<dyn ChunkGenerator>,
 }
 
@@ -70,7 +71,7 @@ impl Generators {
     /// One output per chunk input.
     async fn run(&mut self, inputs: &[gesture_model::ChunkInput]) -> Result<Vec<Vec<f32>>, String> {
         match self.gpu.as_mut() {
-            Some(gpu) => gpu.run(inputs).await,
+            Some(gpu) => gpu.run_async(inputs).await.map_err(|e| e.to_string()),
             None => self.cpu.generate(inputs).map_err(|e| e.to_string()),
         }
     }
@@ -475,7 +476,7 @@ fn time_cpu_chunk(manifest: &Manifest, cpu: &mut dyn ChunkGenerator) -> f64 {
 /// The WGSL generator on a WebGPU device of the worker's own (WebGPU works in dedicated
 /// workers, and wgpu's browser backend finds `navigator.gpu` there), asked for the same
 /// features and limits as eframe's device in the page, so the same kernels run.
-async fn gpu_generator(weights: &GeneratorWeights) -> Result<WebGpuGenerator, String> {
+async fn gpu_generator(weights: &GeneratorWeights) -> Result<GpuGenerator, String> {
     if !wgpu::util::is_browser_webgpu_supported().await {
         return Err("no WebGPU in the worker".to_string());
     }
@@ -506,7 +507,7 @@ async fn gpu_generator(weights: &GeneratorWeights) -> Result<WebGpuGenerator, St
     device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
         web_sys::console::error_1(&format!("gesticulate worker: WebGPU error: {e}").into());
     }));
-    WebGpuGenerator::new(&device, &queue, weights, GPU_MAX_BATCH)
+    GpuGenerator::new(&device, &queue, weights, GPU_MAX_BATCH).map_err(|e| e.to_string())
 }
 
 /// Runs one chunk on the GPU and the CPU, keeps the GPU only if they agree and it is not much
@@ -536,9 +537,9 @@ async fn self_check(
         return report;
     };
     // The first GPU run includes pipeline compilation; the second one is timed.
-    let _ = gpu.run(&inputs).await;
+    let _ = gpu.run_async(&inputs).await;
     let t0 = now_ms();
-    let gpu_out = gpu.run(&inputs).await;
+    let gpu_out = gpu.run_async(&inputs).await.map_err(|e| e.to_string());
     let gpu_ms = now_ms() - t0;
     let t0 = now_ms();
     let cpu_out = generators.cpu.generate(&inputs);

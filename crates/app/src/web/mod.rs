@@ -8,7 +8,6 @@
 //! - [`gen_worker`]: the worker's side: the generators, file takes and live chunks;
 //! - [`gen_client`]: the page's side: posts audio and requests, applies the replies;
 //! - [`protocol`]: the messages between the two;
-//! - [`gpu_generator`]: the WGSL generator with an awaitable read-back (see its docs);
 //! - [`audio`], [`mic`]: Web Audio decoding, playback, the microphone's AudioWorklet;
 //! - [`actions`]: what the panel and the automation API can ask for;
 //! - [`clock`]: time and yielding on either thread;
@@ -20,7 +19,6 @@ mod audio;
 mod clock;
 mod gen_client;
 mod gen_worker;
-mod gpu_generator;
 mod mic;
 mod protocol;
 mod recorder;

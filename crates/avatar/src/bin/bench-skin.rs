@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use avatar::gpu::AvatarRenderer;
-use avatar::headless::{self, OffscreenAvatar, FORMAT};
+use avatar::headless::{OffscreenAvatar, FORMAT};
 use avatar::pose::NamedPose;
 use avatar::{skin_cpu, Retarget};
 
@@ -36,7 +36,12 @@ fn run() -> Result<(), String> {
         None => avatar::load_glb(avatar::MANNEQUIN_GLB).map_err(|e| e.to_string())?,
     };
     let retarget = Retarget::new(&avatar, None).map_err(|e| e.to_string())?;
-    let (device, queue, info) = headless::device().map_err(|e| e.to_string())?;
+    let gpu_device::HeadlessDevice {
+        device,
+        queue,
+        info,
+    } = gpu_device::headless_device(gpu_device::DeviceOptions::default())
+        .map_err(|e| e.to_string())?;
     let palettes: Vec<Vec<glam::Mat4>> = NamedPose::ALL
         .iter()
         .map(|p| {
