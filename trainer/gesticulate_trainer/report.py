@@ -155,36 +155,45 @@ def plot_figures(results: dict[str, Any], out_dir: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     plots = results["_plots"]
-    paths = []
-    centres = 0.5 * (SPEED_BINS_CM_S[1:] + SPEED_BINS_CM_S[:-1])
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(centres, speed_histogram(plots["truth_speed"]), "k-", lw=2, label="ground truth")
-    for label, sp in plots["models"].items():
-        ax.plot(centres, speed_histogram(sp), lw=1.5, label=label)
-    ax.set_xlabel("effector speed (cm/s)")
-    ax.set_ylabel("fraction of frames")
-    ax.set_yscale("log")
-    ax.legend()
-    ax.set_title("Speed distribution")
-    fig.tight_layout()
-    paths.append(out_dir / "fig4_speed_histogram.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    truth, models = plots["truth_speed"], plots["models"]
 
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    t = np.arange(len(plots["truth_speed"][0])) / FPS
-    ax.plot(t, plots["truth_speed"][0], "k-", lw=2, label="ground truth")
-    for label, sp in plots["models"].items():
-        ax.plot(t, sp[0], lw=1.2, label=label)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("effector speed (cm/s)")
-    ax.legend()
-    ax.set_title("Per-frame speed, first file of the split")
-    fig.tight_layout()
-    paths.append(out_dir / "fig5_speed_over_time.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-    return paths
+    def figure(
+        name: str, size: tuple[float, float], x: np.ndarray, curve: Any, labels: dict
+    ) -> Path:
+        fig, ax = plt.subplots(figsize=size)
+        ax.plot(x, curve(truth), "k-", lw=2, label="ground truth")
+        for label, speed in models.items():
+            ax.plot(x, curve(speed), lw=1.5, label=label)
+        ax.set(**labels)
+        ax.legend()
+        fig.tight_layout()
+        path = out_dir / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+    centres = 0.5 * (SPEED_BINS_CM_S[1:] + SPEED_BINS_CM_S[:-1])
+    histogram = {
+        "xlabel": "effector speed (cm/s)",
+        "ylabel": "fraction of frames",
+        "yscale": "log",
+        "title": "Speed distribution",
+    }
+    over_time = {
+        "xlabel": "time (s)",
+        "ylabel": "effector speed (cm/s)",
+        "title": "Per-frame speed, first file of the split",
+    }
+    return [
+        figure("fig4_speed_histogram.png", (7, 4), centres, speed_histogram, histogram),
+        figure(
+            "fig5_speed_over_time.png",
+            (9, 3.5),
+            np.arange(len(truth[0])) / FPS,
+            lambda speeds: speeds[0],
+            over_time,
+        ),
+    ]
 
 
 def write_report(results: dict[str, Any], out_dir: Path, title: str, split_name: str) -> Path:

@@ -2,7 +2,8 @@
 //!
 //! The caller owns the device and queue ([`GpuGenerator::new`] takes them), so the web app, the
 //! CLI and the tests share one code path. Weights are uploaded once; every buffer, bind group
-//! and pipeline is created in `new`, none afterwards. A call to [`GpuGenerator::run`] processes
+//! and pipeline of the batch path is created in `new` (the sequence path's buffers on its first
+//! use, see the `sequence` module). A call to [`GpuGenerator::run`] processes
 //! a batch of up to `max_batch` chunks (several seeds, or any chunks whose seed poses are known)
 //! in one submission of [`DISPATCHES_PER_BATCH`] dispatches:
 //!
@@ -196,8 +197,9 @@ pub struct GpuGenerator {
     /// The subgroup width the generated kernels were specialised for (those whose shape allows
     /// it), if any.
     subgroup_size: Option<usize>,
-    /// The sequence path's kernel (`gru_seed.wgsl`) and its buffers, created on first use.
+    /// The sequence path's kernel (`gru_seed.wgsl`), created in `new`.
     seed_pipeline: wgpu::ComputePipeline,
+    /// The sequence path's buffers and bind groups, created on its first use.
     sequence: Option<sequence::SequenceResources>,
 }
 
