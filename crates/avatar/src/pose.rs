@@ -8,7 +8,9 @@
 //! and [`rest`], the rest pose of silence (arms hanging at the sides,
 //! [`gesture_model::rest_pose`]), which is how the figure stands when nobody speaks.
 
-use gesture_model::rotation::rotvec_to_quat;
+use std::f32::consts::TAU;
+
+use gesture_model::rotation::{quat_to_rotvec, rotvec_to_quat};
 use gesture_model::skeleton::{model_joint_index, JOINT_COUNT, POSE_DIM};
 use glam::{Quat, Vec3};
 
@@ -28,6 +30,41 @@ pub fn rest() -> JointRotations {
 /// Joint rotations of one 36-D pose vector.
 pub fn rotations_of(pose: &[f32; POSE_DIM]) -> JointRotations {
     std::array::from_fn(|j| rotvec_to_quat(Vec3::from_slice(&pose[3 * j..3 * j + 3])))
+}
+
+/// The 36-D pose vector (rotation vectors) of joint rotations: [`rotations_of`]'s inverse.
+pub fn vector_of(rotations: &JointRotations) -> [f32; POSE_DIM] {
+    let mut out = [0.0; POSE_DIM];
+    for (j, q) in rotations.iter().enumerate() {
+        out[3 * j..3 * j + 3].copy_from_slice(&quat_to_rotvec(*q).to_array());
+    }
+    out
+}
+
+/// Each joint slerped from `a` (at `w` = 0) to `b` (at `w` = 1); `w` is clamped to 0..=1.
+pub fn blend(a: &JointRotations, b: &JointRotations, w: f32) -> JointRotations {
+    std::array::from_fn(|j| a[j].slerp(b[j], w.clamp(0.0, 1.0)).normalize())
+}
+
+/// The pose of silence at `t_s` seconds: the [`rest`] pose (arms hanging at the sides, the pose
+/// the training corpus rests in) with a gentle breathing sway of the spine, neck, head and
+/// arms, a few hundredths of a radian with periods of 4.7 to 9.7 s.
+pub fn idle(t_s: f32) -> JointRotations {
+    let mut sway = [0.0f32; POSE_DIM];
+    let wave = |period_s: f32, phase: f32| (TAU * t_s / period_s + phase).sin();
+    sway[0] = 0.015 * wave(4.7, 0.0); // Spine, bend
+    sway[4] = 0.02 * wave(6.1, 1.0); // Spine1, twist
+    sway[6] = 0.02 * wave(5.3, 2.0); // Neck
+    sway[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
+    sway[10] = 0.025 * wave(9.7, 1.5); // Head, turn
+                                       // The hanging arms swing a little forward and back with the breath (local Y of the upper
+                                       // arm; the right arm's is mirrored).
+    sway[16] = 0.03 * wave(4.7, 0.3); // LeftArm
+    sway[28] = -0.03 * wave(4.7, 0.6); // RightArm
+    let sway = rotations_of(&sway);
+    let rest = rest();
+    // The sway is local to each joint, applied on top of its rest rotation.
+    std::array::from_fn(|j| (rest[j] * sway[j]).normalize())
 }
 
 /// The pose at time `t_s` of motion sampled at `fps`, slerping between neighbouring frames;
@@ -125,7 +162,44 @@ impl NamedPose {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gesture_model::rotation::quat_to_rotvec;
+
+    #[test]
+    fn vector_of_inverts_rotations_of() {
+        let pose: [f32; POSE_DIM] = std::array::from_fn(|i| 0.05 * (i as f32 - 17.0).sin());
+        let back = vector_of(&rotations_of(&pose));
+        for (a, b) in pose.iter().zip(back) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn blend_goes_from_one_pose_to_the_other_and_clamps() {
+        let (a, b) = (rest(), T_POSE);
+        for (w, expected) in [(0.0, &a), (1.0, &b), (-3.0, &a), (7.0, &b)] {
+            let got = blend(&a, &b, w);
+            for j in 0..JOINT_COUNT {
+                assert!(got[j].angle_between(expected[j]) < 1e-4, "w {w}, joint {j}");
+            }
+        }
+        let half = blend(&a, &b, 0.5);
+        let j = model_joint_index("RightArm").expect("a model joint");
+        let (to_a, to_b) = (half[j].angle_between(a[j]), half[j].angle_between(b[j]));
+        assert!(to_a > 0.1 && (to_a - to_b).abs() < 1e-3, "{to_a} {to_b}");
+    }
+
+    #[test]
+    fn idle_sways_a_little_about_the_rest_pose() {
+        let rest = rest();
+        let mut largest = 0.0f32;
+        for k in 0..200 {
+            let pose = idle(0.1 * k as f32);
+            for j in 0..JOINT_COUNT {
+                largest = largest.max(pose[j].angle_between(rest[j]));
+            }
+        }
+        assert!(largest > 0.01 && largest < 0.05, "sway of {largest} rad");
+        assert_ne!(idle(0.0), idle(1.0), "it moves");
+    }
 
     #[test]
     fn sampling_slerps_between_frames_and_holds_the_ends() {

@@ -5,14 +5,8 @@
 //! elsewhere: decoding in the browser's decoder, analysis and generation in the generation
 //! worker (which this starts once the adapter is known); a frame never waits for it.
 
-use std::f32::consts::TAU;
-
 use avatar::pose::{self, JointRotations};
 use egui::{Color32, Pos2, Stroke};
-use gesture_model::rest_pose::rest_rotations;
-use gesture_model::rotation::quat_to_rotvec;
-use gesture_model::skeleton::POSE_DIM;
-use gesture_model::synth::Pose;
 use gesture_model::MOTION_FPS;
 use wasm_bindgen_futures::spawn_local;
 
@@ -92,46 +86,12 @@ pub struct App {
     energy_edit: f32,
 }
 
-/// 36 rotation-vector numbers of joint rotations (the model's pose format).
-pub fn pose_vector(rotations: &JointRotations) -> Pose {
-    let mut out = [0.0; POSE_DIM];
-    for (j, q) in rotations.iter().enumerate() {
-        out[3 * j..3 * j + 3].copy_from_slice(&quat_to_rotvec(*q).to_array());
-    }
-    out
-}
-
-/// The pose of silence: the shared rest pose (arms hanging at the sides, the pose the training
-/// corpus rests in) with a gentle breathing sway of the spine, neck and head at `t_s` seconds.
-fn idle_pose(t_s: f32) -> JointRotations {
-    let mut sway = [0.0f32; POSE_DIM];
-    let wave = |period_s: f32, phase: f32| (TAU * t_s / period_s + phase).sin();
-    sway[0] = 0.015 * wave(4.7, 0.0); // Spine, bend
-    sway[4] = 0.02 * wave(6.1, 1.0); // Spine1, twist
-    sway[6] = 0.02 * wave(5.3, 2.0); // Neck
-    sway[11] = 0.03 * wave(7.9, 0.5); // Head, tilt
-    sway[10] = 0.025 * wave(9.7, 1.5); // Head, turn
-
-    // The hanging arms swing a little forward and back with the breath (local Y of the upper
-    // arm; the right arm's is mirrored).
-    sway[16] = 0.03 * wave(4.7, 0.3); // LeftArm
-    sway[28] = -0.03 * wave(4.7, 0.6); // RightArm
-    let sway = pose::rotations_of(&sway);
-    let rest = rest_rotations();
-    // The sway is local to each joint, applied on top of its rest rotation.
-    std::array::from_fn(|j| (rest[j] * sway[j]).normalize())
-}
-
 /// A query parameter of the page address.
 pub(super) fn url_param(name: &str) -> Option<String> {
     let search = web_sys::window()?.location().search().ok()?;
     web_sys::UrlSearchParams::new_with_str(&search)
         .ok()?
         .get(name)
-}
-
-fn blend(a: &JointRotations, b: &JointRotations, w: f32) -> JointRotations {
-    std::array::from_fn(|j| a[j].slerp(b[j], w.clamp(0.0, 1.0)).normalize())
 }
 
 impl App {
@@ -235,7 +195,7 @@ impl App {
 
     /// The pose to show now; advances the live motion queue.
     fn current_pose(&mut self, dt_s: f64) -> JointRotations {
-        let idle = idle_pose(((now_ms() - self.start_ms) / 1000.0) as f32);
+        let idle = pose::idle(((now_ms() - self.start_ms) / 1000.0) as f32);
         let mut s = self.shared.borrow_mut();
         let ctx_time = s.audio_ctx.as_ref().map(|c| c.current_time());
         if let Some(live) = s.live.as_mut() {
@@ -275,7 +235,7 @@ impl App {
             let latency = ctx_s - started_s - live.play_frame / fps + smoother_delay_s();
             record_onsets(live, shown, latency, self.live_weight);
             s.latency_s = Some(latency);
-            return blend(&idle, &model, self.live_weight);
+            return pose::blend(&idle, &model, self.live_weight);
         }
         let t = s.player.as_mut().map(|p| p.position_s());
         if let (Some(t), Some(take)) = (t, s.take.as_ref()) {
@@ -695,7 +655,7 @@ impl eframe::App for App {
         };
         self.handle_avatar_request(&rs);
         let rotations = self.current_pose(dt_ms / 1000.0);
-        self.shared.borrow_mut().pose = pose_vector(&rotations);
+        self.shared.borrow_mut().pose = pose::vector_of(&rotations);
 
         if !self.off.panel {
             egui::Panel::right("controls")

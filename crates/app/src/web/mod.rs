@@ -299,7 +299,7 @@ pub fn pose_at(t_s: f64) -> Result<Vec<f32>, JsValue> {
         .as_ref()
         .filter(|t| !t.motion.is_empty())
         .ok_or_else(|| js_err("no generated motion yet".to_string()))?;
-    Ok(app::pose_vector(&avatar::pose::sample(
+    Ok(avatar::pose::vector_of(&avatar::pose::sample(
         &take.motion,
         gesture_model::MOTION_FPS as f32,
         t_s as f32,
