@@ -22,8 +22,8 @@
 //! `workgroupBarrier` much more than the arithmetic around it, and (lavapipe) a load from
 //! storage or workgroup memory is a loop over the SIMD lanes that costs more than the
 //! multiply-adds it feeds, unless it reads workgroup memory at a constant address outside any
-//! loop or branch (then it costs about what a register does; DEVELOPERS.md has the
-//! measurements). So the weights are a texture (texel fetches are the cheapest gathers there;
+//! loop or branch (then it costs about what a register does; DEVELOPERS.md has the cost
+//! model, docs/PERFORMANCE.md the measurements). So the weights are a texture (texel fetches are the cheapest gathers there;
 //! packed two quads of f16 per texel where every weight is exactly an f16, as in the bundled
 //! model, so the kernels that stream weights fetch each texel once for two quads); the
 //! projection and the input and output MLPs copy their inputs into workgroup memory once and

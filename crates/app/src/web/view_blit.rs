@@ -5,7 +5,7 @@
 //! software rasterisers (SwiftShader, the adapter of every browser without GPU acceleration)
 //! run both sides of it for every fragment; the avatar's picture covers two thirds of the
 //! canvas, so drawing it through egui cost more than drawing the avatar. The figures are in
-//! DEVELOPERS.md.
+//! docs/PERFORMANCE.md.
 
 use std::sync::Arc;
 
