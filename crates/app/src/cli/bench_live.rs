@@ -80,7 +80,7 @@ pub fn run(args: &BenchLiveArgs) -> Result<()> {
     } else {
         GeneratorChoice::Auto
     };
-    let (mut generator, backend) = generator(&model, choice, 1)?;
+    let (mut generator, backend) = generator(&model, choice, 1, None)?;
 
     // The generator's time per chunk, measured before streaming.
     let a = model.manifest.architecture;

@@ -259,7 +259,7 @@ fn speech_clip(path: &Path, args: &RenderArgs, gpu: &HeadlessDevice) -> Result<C
     let model = super::synth::load_model(args.model.as_deref())?;
     let features = super::synth::wav_features(path)?;
     let (mut generator, backend) =
-        super::synth::generator_on(&model, super::synth::GeneratorChoice::Auto, 1, Some(gpu))?;
+        super::synth::generator(&model, super::synth::GeneratorChoice::Auto, 1, Some(gpu))?;
     let smoothing = Smoothing::ZeroPhase {
         cutoff_hz: gesture_model::filter::DEFAULT_CUTOFF_HZ,
     };

@@ -113,19 +113,10 @@ impl GeneratorChoice {
     }
 }
 
-/// The generator `choice` names (see [`GeneratorChoice`]), with a description for reports;
-/// `Auto` opens a headless device for the GPU generator.
+/// The generator `choice` names (see [`GeneratorChoice`]), with a description for reports.
+/// `Auto` runs the GPU generator on `device` when given (a caller that renders too opens one
+/// device for both), else on a headless device of its own.
 pub fn generator(
-    model: &Model,
-    choice: GeneratorChoice,
-    max_batch: usize,
-) -> Result<(Box<dyn ChunkGenerator>, String)> {
-    generator_on(model, choice, max_batch, None)
-}
-
-/// [`generator`], with `Auto` using `device` when given (a caller that renders too opens one
-/// device for both) instead of opening its own.
-pub fn generator_on(
     model: &Model,
     choice: GeneratorChoice,
     max_batch: usize,
@@ -205,6 +196,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         &model,
         GeneratorChoice::from_flags(args.cpu, args.reference),
         1,
+        None,
     )?;
     let smoothing = if args.cutoff_hz > 0.0 {
         Smoothing::ZeroPhase {
