@@ -369,21 +369,21 @@ class Trainer:
         its start (zero seed)."""
         t, m = self.config.train, self.config.model
         frames, s = m.chunk_frames, m.seed_frames
-        rows = torch.arange(len(motion), device=motion.device)
-        start = torch.where(first, 0, self.hop)
-        index = start[:, None] + torch.arange(frames, device=motion.device)[None, :]
-        cur_audio, real = audio[rows[:, None], index], motion[rows[:, None], index]
+
+        def last_chunk(x: torch.Tensor) -> torch.Tensor:
+            return torch.where(first[:, None, None], x[:, :frames], x[:, self.hop :])
+
+        cur_audio, real = last_chunk(audio), last_chunk(motion)
         seed = seed_poses(real, first, s)
         rng = np.random.default_rng([t.seed, self.step, iteration, 1])
         own = torch.from_numpy(rng.random(len(real)) < t.self_seed_fraction).to(first.device)
         own &= ~first
         if own.any():
-            prev_motion = motion[own, :frames]
             with torch.no_grad():
                 previous = self.g_model(
                     audio[own, :frames],
                     self._noise(int(own.sum())),
-                    seed_poses(prev_motion, torch.zeros_like(first[own]), s),
+                    seed_poses(motion[own, :frames], torch.zeros_like(first[own]), s),
                 )
             seed[own, :s] = previous[:, self.hop :]
         return cur_audio, real, first, seed
