@@ -20,17 +20,17 @@ say() { printf '\033[1m[build-web]\033[0m %s\n' "$*"; }
 # another (`dev` for a quick unoptimised build, `release`).
 PROFILE="${WEB_PROFILE:-web}"
 say "compiling the app for wasm32 (profile $PROFILE)"
-cargo build --locked --profile "$PROFILE" --target wasm32-unknown-unknown -p gesticulate --lib
+cargo build --locked --profile "$PROFILE" --target wasm32-unknown-unknown -p gesticulate-web
 OUT_DIR="$PROFILE"
 [ "$PROFILE" = dev ] && OUT_DIR=debug
-WASM="target/wasm32-unknown-unknown/$OUT_DIR/gesticulate.wasm"
+WASM="target/wasm32-unknown-unknown/$OUT_DIR/gesticulate_web.wasm"
 
 DIST="web/dist"
 rm -rf "$DIST"
 mkdir -p "$DIST/pkg" "$DIST/js" "$DIST/model" "$DIST/avatar"
 
 say "wasm-bindgen --target web"
-wasm-bindgen --target web --no-typescript --remove-name-section --remove-producers-section \
+wasm-bindgen --target web --out-name gesticulate --no-typescript --remove-name-section --remove-producers-section \
   --out-dir "$DIST/pkg" "$WASM"
 
 # wasm-opt: the npm package `binaryen` pinned in web/package.json (setup.sh installs it), else a

@@ -73,7 +73,7 @@ export GESTICULATE_BIN="$ROOT/target/debug/gesticulate"
 (cd trainer && .venv/bin/python -m pytest -q)
 
 step "web: wasm32 clippy, build the site, browser tests (headless Chromium)"
-cargo clippy --locked --target wasm32-unknown-unknown -p gesticulate --lib -- -D warnings
+cargo clippy --locked --target wasm32-unknown-unknown -p gesticulate-web -- -D warnings
 scripts/build-web.sh
 (cd web && node --test --test-concurrency=1 tests/)
 

@@ -1,9 +1,7 @@
 // Shared declarations of the generator's kernels, prepended to each of them (WGSL has no
-// includes): gesture-gpu concatenates this file with every generator shader, and the naga test
-// does the same for files whose first line names it as their prelude.
-//
-// `Dims` and `Layer` mirror `gesture_gpu::layout::{Dims, Layer}` field for field (a test
-// checks the sizes).
+// includes): `gesture_gpu::shaders::common` puts the uniform structs `Dims` and `Layer`,
+// generated from `gesture_gpu::layout::{Dims, Layer}`, before this file, and the result before
+// every generator kernel.
 //
 // All weights live in one texture read with textureLoad, not in a storage buffer: rgba32float,
 // quad q (floats 4q .. 4q + 4) in texel q; or, where every weight is exactly an f16 (the
@@ -16,49 +14,6 @@
 // GPUs texture fetches go through the texture cache and cost about what buffer loads cost.
 // One texture (not one per tensor) keeps a single binding whatever the number of tensors.
 // `wq(q)` reads quad q, `w(i)` scalar i.
-
-struct Dims {
-    batch: u32,
-    frames: u32,
-    audio_dim: u32,
-    noise_dim: u32,
-    audio_hidden: u32,
-    audio_out: u32,
-    noise_hidden: u32,
-    noise_out: u32,
-    pose_dim: u32,
-    gru_in: u32,
-    hidden: u32,
-    out_hidden: u32,
-    a1_w: u32,
-    a1_b: u32,
-    a2_w: u32,
-    a2_b: u32,
-    n1_w: u32,
-    n1_b: u32,
-    n2_w: u32,
-    n2_b: u32,
-    o1_w: u32,
-    o1_b: u32,
-    o2_w: u32,
-    o2_b: u32,
-    in_audio: u32,
-    in_z: u32,
-    in_seed: u32,
-    seed_frames: u32,
-}
-
-struct Layer {
-    in_width: u32,
-    w_ih: u32,
-    b_ih: u32,
-    w_hh: u32,
-    b_hh: u32,
-    gamma: u32,
-    beta: u32,
-    // Quads per row of w_ih: the input's, rounded up to even (see gesture_gpu::layout).
-    w_ih_row_quads: u32,
-}
 
 @group(0) @binding(0) var<uniform> dims: Dims;
 

@@ -1,4 +1,7 @@
-//! Every WGSL file under `shaders/` parses and validates with naga (no GPU needed).
+//! Every WGSL file under `shaders/` parses and validates with naga (no GPU needed), each as
+//! its crate compiles it: the generator's files (`generator_common.wgsl` and the kernels whose
+//! first line names it as their prelude) through `gesture_gpu::shaders`, which puts the
+//! uniform structs generated from Rust before them; every other file as it is.
 
 use std::path::{Path, PathBuf};
 
@@ -15,21 +18,32 @@ fn wgsl_files() -> Vec<PathBuf> {
     files
 }
 
-/// A shader's source, with the file its first line names as `// prelude: FILE` prepended
-/// (WGSL has no includes; the generator's kernels share their declarations this way, and
-/// gesture-gpu concatenates them the same way).
-fn with_prelude(path: &Path) -> String {
-    let read = |p: &Path| {
-        std::fs::read_to_string(p).unwrap_or_else(|e| panic!("cannot read {}: {e}", p.display()))
-    };
-    let source = read(path);
-    match source
-        .lines()
-        .next()
-        .and_then(|l| l.strip_prefix("// prelude: "))
-    {
-        Some(prelude) => format!("{}{source}", read(&path.with_file_name(prelude.trim()))),
-        None => source,
+/// A shader's source as its crate compiles it (see the module docs).
+fn compiled_source(path: &Path) -> String {
+    let source = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    let generator = gesture_gpu::shaders::files()
+        .into_iter()
+        .find(|(file, _)| *file == name);
+    match generator {
+        Some((_, compiled)) => {
+            assert!(
+                compiled.ends_with(&source),
+                "{name}: gesture_gpu::shaders does not compile the file as it is on disk"
+            );
+            compiled
+        }
+        None => {
+            assert!(
+                !source.starts_with("// prelude: "),
+                "{name} names a prelude, but no crate loads it with one"
+            );
+            source
+        }
     }
 }
 
@@ -39,7 +53,7 @@ fn every_shader_parses_and_validates() {
     assert!(!files.is_empty(), "no WGSL files found under shaders/");
     let mut failures = Vec::new();
     for path in &files {
-        let source = with_prelude(path);
+        let source = compiled_source(path);
         let module = match naga::front::wgsl::parse_str(&source) {
             Ok(module) => module,
             Err(error) => {

@@ -1,7 +1,7 @@
 // The generation worker (a module worker, started by main.js): the page's own wasm module,
 // instantiated here from the compiled WebAssembly.Module the page posts first (so it is
 // fetched and inflated once), then every message goes to the Rust side
-// (crates/app/src/web/gen_worker.rs), which analyses audio and runs the generators. Thin glue
+// (crates/web-app/src/gen_worker.rs), which analyses audio and runs the generators. Thin glue
 // only: messages that arrive while the module is being instantiated wait in a queue.
 import init, { genWorkerMessage } from '../pkg/gesticulate.js';
 

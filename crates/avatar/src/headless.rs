@@ -191,51 +191,19 @@ fn arm_vertices(avatar: &Avatar, retarget: &Retarget) -> Vec<bool> {
         .collect()
 }
 
-/// An avatar ready to render offscreen: renderer, retargeting and a colour target.
-pub struct OffscreenAvatar {
-    pub avatar: Avatar,
-    pub retarget: Retarget,
-    pub renderer: AvatarRenderer,
-    pub view: View,
+/// An offscreen colour texture of [`FORMAT`] and the buffer its pixels are read back through.
+pub struct OffscreenTarget {
     width: u32,
     height: u32,
-    target: wgpu::Texture,
+    texture: wgpu::Texture,
     readback: wgpu::Buffer,
     padded_row: u32,
 }
 
-impl OffscreenAvatar {
-    /// Sets up rendering of `avatar` at `width` x `height`, framed on its upper body.
-    pub fn new(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        avatar: Avatar,
-        retarget: Retarget,
-        width: u32,
-        height: u32,
-    ) -> Result<Self, RenderError> {
-        Self::with_samples(
-            device,
-            queue,
-            avatar,
-            retarget,
-            (width, height),
-            crate::gpu::MSAA_SAMPLES,
-        )
-    }
-
-    /// As [`Self::new`], drawn with `samples` per pixel (see [`AvatarRenderer::with_samples`]).
-    pub fn with_samples(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        avatar: Avatar,
-        retarget: Retarget,
-        (width, height): (u32, u32),
-        samples: u32,
-    ) -> Result<Self, RenderError> {
-        let renderer = AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)?;
-        let view = rest_view(&avatar, &retarget, width as f32 / height as f32);
-        let target = device.create_texture(&wgpu::TextureDescriptor {
+impl OffscreenTarget {
+    /// A `width` x `height` target.
+    pub fn new(device: &wgpu::Device, (width, height): (u32, u32)) -> Self {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen avatar"),
             size: wgpu::Extent3d {
                 width,
@@ -257,39 +225,41 @@ impl OffscreenAvatar {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Ok(Self {
-            avatar,
-            retarget,
-            renderer,
-            view,
+        Self {
             width,
             height,
-            target,
+            texture,
             readback,
             padded_row,
-        })
+        }
     }
 
-    /// Renders the avatar in the model pose `rotations` and reads the picture back.
-    pub fn render(
-        &mut self,
+    /// Width and height in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Width over height.
+    pub fn aspect(&self) -> f32 {
+        self.width as f32 / self.height.max(1) as f32
+    }
+
+    /// A view to draw into.
+    pub fn view(&self) -> wgpu::TextureView {
+        self.texture.create_view(&Default::default())
+    }
+
+    /// Submits `encoder` (which drew into [`Self::view`]) with a copy of the picture, and reads
+    /// the picture back.
+    pub fn read(
+        &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        rotations: &JointRotations,
+        mut encoder: wgpu::CommandEncoder,
     ) -> Result<Image, RenderError> {
-        let locals = self.retarget.pose(&self.avatar, rotations);
-        let world = self.avatar.world_matrices(&locals);
-        self.renderer
-            .set_palette(queue, &self.avatar.palette_matrices(&world))?;
-        self.renderer
-            .set_view(queue, &self.view, self.width as f32 / self.height as f32);
-        let view = self.target.create_view(&Default::default());
-        let mut encoder = device.create_command_encoder(&Default::default());
-        self.renderer
-            .encode(device, &mut encoder, &view, self.width, self.height);
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &self.target,
+                texture: &self.texture,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
@@ -321,5 +291,77 @@ impl OffscreenAvatar {
             height: self.height,
             rgba8,
         })
+    }
+}
+
+/// An avatar ready to render offscreen: renderer, retargeting and a colour target.
+pub struct OffscreenAvatar {
+    pub avatar: Avatar,
+    pub retarget: Retarget,
+    pub renderer: AvatarRenderer,
+    pub view: View,
+    target: OffscreenTarget,
+}
+
+impl OffscreenAvatar {
+    /// Sets up rendering of `avatar` at `width` x `height`, framed on its upper body.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        avatar: Avatar,
+        retarget: Retarget,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, RenderError> {
+        Self::with_samples(
+            device,
+            queue,
+            avatar,
+            retarget,
+            (width, height),
+            crate::gpu::MSAA_SAMPLES,
+        )
+    }
+
+    /// As [`Self::new`], drawn with `samples` per pixel (see [`AvatarRenderer::with_samples`]).
+    pub fn with_samples(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        avatar: Avatar,
+        retarget: Retarget,
+        size: (u32, u32),
+        samples: u32,
+    ) -> Result<Self, RenderError> {
+        let renderer = AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)?;
+        let target = OffscreenTarget::new(device, size);
+        let view = rest_view(&avatar, &retarget, target.aspect());
+        Ok(Self {
+            avatar,
+            retarget,
+            renderer,
+            view,
+            target,
+        })
+    }
+
+    /// Renders the avatar in the model pose `rotations` and reads the picture back.
+    pub fn render(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        rotations: &JointRotations,
+    ) -> Result<Image, RenderError> {
+        let locals = self.retarget.pose(&self.avatar, rotations);
+        let world = self.avatar.world_matrices(&locals);
+        self.renderer
+            .set_palette(queue, &self.avatar.palette_matrices(&world))?;
+        self.renderer
+            .set_view(queue, &self.view, self.target.aspect());
+        let view = self.target.view();
+        let (width, height) = self.target.size();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.renderer
+            .encode(device, &mut encoder, &view, width, height);
+        self.target.read(device, queue, encoder)
     }
 }

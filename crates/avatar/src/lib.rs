@@ -6,13 +6,17 @@
 //! - [`retarget`]: the model's joints onto any avatar skeleton, in world space;
 //! - [`pose`]: 36-D poses to joint rotations, motion sampled by slerp, the rest pose of silence
 //!   (arms at the sides) and the T-pose, named test poses;
-//! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu;
+//! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu, and
+//!   [`gpu::AvatarRenderer`], which skins and draws with wgpu;
+//! - [`fallback`]: the renderer for devices without compute shaders (WebGL2): CPU skinning,
+//!   base colours;
 //! - [`export`]: a take as an animated glTF binary (the avatar's file plus a clip);
 //! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets, and
 //!   [`headless::rest_view`], the framing of the rest pose with room for gestures.
 
 pub mod camera;
 pub mod export;
+pub mod fallback;
 pub mod glb;
 pub mod gpu;
 pub mod headless;

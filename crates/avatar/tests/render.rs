@@ -14,26 +14,10 @@ const MIN_FOREGROUND: f64 = 0.02;
 /// Least mean channel difference between the rest pose and every other pose.
 const MIN_POSE_DIFFERENCE: f64 = 0.5;
 
-/// Share of pixels that differ from the backdrop, taken at each row's left edge (the backdrop
-/// is a vertical gradient with a gentle vignette, so nearly constant along a row).
+/// Share of pixels that differ from the backdrop ([`support::silhouette`]).
 fn foreground(image: &Image) -> f64 {
-    let (w, h) = (image.width as usize, image.height as usize);
-    let px = |x: usize, y: usize| &image.rgba8[(y * w + x) * 4..(y * w + x) * 4 + 3];
-    let mut differ = 0usize;
-    for y in 0..h {
-        let bg = px(0, y);
-        for x in 0..w {
-            let d: i32 = px(x, y)
-                .iter()
-                .zip(bg)
-                .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
-                .sum();
-            if d > 45 {
-                differ += 1;
-            }
-        }
-    }
-    differ as f64 / (w * h) as f64
+    let mask = support::silhouette(image);
+    mask.iter().filter(|&&x| x).count() as f64 / mask.len() as f64
 }
 
 fn mean_difference(a: &Image, b: &Image) -> f64 {

@@ -11,8 +11,8 @@
 use gesture_model::fast::simd::Backend;
 use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
-use gesture_model::noise::{chunk_noise, random_chunk_inputs};
-use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
+use gesture_model::noise::{random_chunk_inputs, random_sequence};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
 use wasm_bindgen::prelude::*;
 
 /// Decodes a WAV file's bytes to mono samples.
@@ -61,15 +61,7 @@ pub fn fast_generator_check() -> Result<String, JsError> {
         let diff = max_abs_difference(&fast.generate(&inputs)?, &reference.generate(&inputs)?);
         cases.push(format!("\"batch_{batch}\": {diff}"));
     }
-    let chunks: Vec<SequenceChunk> = random_chunk_inputs(&model.manifest.architecture, 70, 100)
-        .into_iter()
-        .map(|i| SequenceChunk {
-            audio: i.audio,
-            z: i.z,
-        })
-        .collect();
-    let mut first_seed = chunk_noise(7, 0, a.chunk_frames * a.pose_dim);
-    first_seed[a.seed_frames * a.pose_dim..].fill(0.0);
+    let (first_seed, chunks) = random_sequence(&a, 70, 100, 7);
     let diff = max_abs_difference(
         &fast.generate_sequence(&first_seed, &chunks, a.seed_frames)?,
         &reference.generate_sequence(&first_seed, &chunks, a.seed_frames)?,

@@ -5,8 +5,8 @@
 //! storage-buffer loads on lavapipe, see `generator_common.wgsl`), each tensor starting on a
 //! 4-float boundary so kernels can read rows as `vec4` texels.
 //! Forward and reverse GRU tensors are stacked (`[6H x in]`, `[6H]`, ...) so one projection
-//! dispatch and one recurrence dispatch cover both directions. [`Dims`] and [`Layer`] mirror
-//! the WGSL structs of the same names (a test checks the shaders agree with each other).
+//! dispatch and one recurrence dispatch cover both directions. [`Dims`] and [`Layer`] are
+//! declared once, here: the WGSL structs of the same names are generated from them.
 
 use bytemuck::{Pod, Zeroable};
 use gesture_model::manifest::Architecture;
@@ -31,53 +31,81 @@ pub fn weight_texture_height(words: usize) -> u32 {
         .max(1)
 }
 
-/// The `Dims` uniform of every generator shader; offsets are in floats.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
-pub struct Dims {
-    pub batch: u32,
-    pub frames: u32,
-    pub audio_dim: u32,
-    pub noise_dim: u32,
-    pub audio_hidden: u32,
-    pub audio_out: u32,
-    pub noise_hidden: u32,
-    pub noise_out: u32,
-    pub pose_dim: u32,
-    pub gru_in: u32,
-    pub hidden: u32,
-    pub out_hidden: u32,
-    pub a1_w: u32,
-    pub a1_b: u32,
-    pub a2_w: u32,
-    pub a2_b: u32,
-    pub n1_w: u32,
-    pub n1_b: u32,
-    pub n2_w: u32,
-    pub n2_b: u32,
-    pub o1_w: u32,
-    pub o1_b: u32,
-    pub o2_w: u32,
-    pub o2_b: u32,
-    pub in_audio: u32,
-    pub in_z: u32,
-    pub in_seed: u32,
-    pub seed_frames: u32,
+/// Declares a uniform struct of `u32` fields for Rust (`#[repr(C)]`, `Pod`) and, as its `WGSL`
+/// constant, the WGSL struct of the same name and fields, so the two cannot drift apart (the
+/// kernels' prelude, [`crate::shaders::common`], starts with the WGSL text).
+macro_rules! uniform_struct {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident {
+            $($(#[$field_meta:meta])* pub $field:ident: u32,)*
+        }
+    ) => {
+        $(#[$meta])*
+        #[repr(C)]
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+        pub struct $name {
+            $($(#[$field_meta])* pub $field: u32,)*
+        }
+
+        impl $name {
+            /// The WGSL declaration of this struct, generated from the Rust one.
+            pub const WGSL: &'static str = concat!(
+                "struct ", stringify!($name), " {\n",
+                $("    ", stringify!($field), ": u32,\n",)*
+                "}\n"
+            );
+        }
+    };
 }
 
-/// The `Layer` uniform of one bi-GRU layer and the LayerNorm after it.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
-pub struct Layer {
-    pub in_width: u32,
-    pub w_ih: u32,
-    pub b_ih: u32,
-    pub w_hh: u32,
-    pub b_hh: u32,
-    pub gamma: u32,
-    pub beta: u32,
-    /// Quads per row of `w_ih` ([`w_ih_row_quads`]).
-    pub w_ih_row_quads: u32,
+uniform_struct! {
+    /// The `Dims` uniform of every generator shader; offsets are in floats.
+    pub struct Dims {
+        pub batch: u32,
+        pub frames: u32,
+        pub audio_dim: u32,
+        pub noise_dim: u32,
+        pub audio_hidden: u32,
+        pub audio_out: u32,
+        pub noise_hidden: u32,
+        pub noise_out: u32,
+        pub pose_dim: u32,
+        pub gru_in: u32,
+        pub hidden: u32,
+        pub out_hidden: u32,
+        pub a1_w: u32,
+        pub a1_b: u32,
+        pub a2_w: u32,
+        pub a2_b: u32,
+        pub n1_w: u32,
+        pub n1_b: u32,
+        pub n2_w: u32,
+        pub n2_b: u32,
+        pub o1_w: u32,
+        pub o1_b: u32,
+        pub o2_w: u32,
+        pub o2_b: u32,
+        pub in_audio: u32,
+        pub in_z: u32,
+        pub in_seed: u32,
+        pub seed_frames: u32,
+    }
+}
+
+uniform_struct! {
+    /// The `Layer` uniform of one bi-GRU layer and the LayerNorm after it.
+    pub struct Layer {
+        pub in_width: u32,
+        pub w_ih: u32,
+        pub b_ih: u32,
+        pub w_hh: u32,
+        pub b_hh: u32,
+        pub gamma: u32,
+        pub beta: u32,
+        /// Quads per row of `w_ih` ([`w_ih_row_quads`]): the input's, rounded up to even.
+        pub w_ih_row_quads: u32,
+    }
 }
 
 /// Quads per row of a GRU layer's packed `w_ih`: the input width's, rounded up to even so that
@@ -394,13 +422,13 @@ mod tests {
 
     #[test]
     fn the_packed_format_swaps_the_prelude_weight_section_only() {
-        let f32_source = crate::shaders::SEED;
+        let f32_source = &crate::shaders::seed();
         assert!(f32_source.contains("texture_2d<f32>"));
         let packed = with_weight_format(f32_source, WeightFormat::PackedF16);
         assert!(packed.contains("texture_2d<u32>") && !packed.contains("texture_2d<f32>"));
         assert!(packed.contains("fn main(") && packed.contains("struct Layer {"));
         assert_eq!(
-            with_weight_format(f32_source, WeightFormat::F32),
+            &with_weight_format(f32_source, WeightFormat::F32),
             f32_source
         );
     }

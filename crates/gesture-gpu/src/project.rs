@@ -65,7 +65,7 @@ const HEADER: &str = "\
 ";
 
 /// What a projection kernel is generated for.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shape {
     /// Quads of each input frame (`x`), the leading columns of `W_ih`.
     pub input_quads: usize,

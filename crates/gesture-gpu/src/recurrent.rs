@@ -1,11 +1,13 @@
 //! The GRU recurrence kernel (dispatches 3 and 6 of 8), generated for the model's hidden width.
 //!
-//! Unlike the other kernels this one is not a fixed file under `shaders/`: its inner dot
-//! products are written out, one statement per `vec4` of the hidden state, because that is what
-//! makes it fast on software rasterisers, and the number of statements depends on the width
-//! (and, for the subgroup variant, on the subgroup width).
+//! Like the projection, LayerNorm and the MLPs, it is generated rather than a file under
+//! `shaders/`: its inner dot products are written out, one statement per `vec4` of the hidden
+//! state, because that is what makes it fast on software rasterisers, and the number of
+//! statements depends on the width (and, for the subgroup variant, on the subgroup width).
 //! The WGSL header of [`source`] explains the design; the shared prelude
 //! (`generator_common.wgsl`) is prepended like for every generator kernel.
+
+use std::fmt::Write;
 
 const HEADER: &str = "\
 // Generator, dispatches 3 and 6 of 8: the GRU recurrence over all frames, both directions.
@@ -86,81 +88,91 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     let quads = units / 4;
     let inv = workgroup_size(hidden, subgroup_size);
     let mut s = String::from(HEADER);
-    let mut line = |text: String| {
-        s.push_str(&text);
-        s.push('\n');
-    };
-    line(String::new());
-    line("@group(0) @binding(2) var<uniform> layer: Layer;".into());
-    line("@group(0) @binding(3) var<storage, read> g: array<vec4<f32>>;".into());
-    line("@group(0) @binding(4) var<storage, read_write> h_out: array<vec4<f32>>;".into());
-    line(String::new());
-    line(format!(
-        "var<workgroup> h_shared: array<vec4<f32>, {}>;",
-        2 * q
+    s.push('\n');
+    s.push_str(concat!(
+        "@group(0) @binding(2) var<uniform> layer: Layer;",
+        "\n"
     ));
-    line(String::new());
-    line("fn sigmoid(x: vec4<f32>) -> vec4<f32> {\n    return 1.0 / (1.0 + exp(-x));\n}".into());
-    line(String::new());
-    line(format!("@compute @workgroup_size({inv})"));
-    line(format!(
+    s.push_str(concat!(
+        "@group(0) @binding(3) var<storage, read> g: array<vec4<f32>>;",
+        "\n"
+    ));
+    s.push_str(concat!(
+        "@group(0) @binding(4) var<storage, read_write> h_out: array<vec4<f32>>;",
+        "\n"
+    ));
+    s.push('\n');
+    let _ = writeln!(s, "var<workgroup> h_shared: array<vec4<f32>, {}>;", 2 * q);
+    s.push('\n');
+    s.push_str(concat!(
+        "fn sigmoid(x: vec4<f32>) -> vec4<f32> {\n    return 1.0 / (1.0 + exp(-x));\n}",
+        "\n"
+    ));
+    s.push('\n');
+    let _ = writeln!(s, "@compute @workgroup_size({inv})");
+    let _ = writeln!(s,
         "fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>{}) {{",
         crate::codegen::lane_parameter(subgroup_size)
-    ));
-    line("    let dir = wid.x;\n    let b = wid.y;\n    let hidden = dims.hidden;\n    let frames = dims.frames;".into());
-    line(format!("    for (var i = lid.x; i < {q}u; i = i + {inv}u) {{\n        h_shared[i] = vec4<f32>(0.0);\n    }}"));
-    line(format!("    let j0 = lid.x * {units}u;"));
-    line("    let rows = dir * 3u * hidden + j0;".into());
-    line("    let quad0 = j0 / 4u;".into());
+    );
+    s.push_str(concat!("    let dir = wid.x;\n    let b = wid.y;\n    let hidden = dims.hidden;\n    let frames = dims.frames;", "\n"));
+    let _ = writeln!(s, "    for (var i = lid.x; i < {q}u; i = i + {inv}u) {{\n        h_shared[i] = vec4<f32>(0.0);\n    }}");
+    let _ = writeln!(s, "    let j0 = lid.x * {units}u;");
+    s.push_str(concat!("    let rows = dir * 3u * hidden + j0;", "\n"));
+    s.push_str(concat!("    let quad0 = j0 / 4u;", "\n"));
     for (gate, offset) in [("r", "0u"), ("z", "hidden"), ("n", "2u * hidden")] {
-        line(format!("    let row_{gate} = rows + {offset};"));
+        let _ = writeln!(s, "    let row_{gate} = rows + {offset};");
         for c in 0..quads {
             // Tensors start on whole quads and rows of 4 units on multiples of 4.
-            line(format!(
+            let _ = writeln!(
+                s,
                 "    let b_{gate}{c} = wq((layer.b_hh + row_{gate}) / 4u + {c}u);"
-            ));
+            );
         }
         for u in 0..units {
-            line(format!(
+            let _ = writeln!(
+                s,
                 "    let quad_{gate}{u} = layer.w_hh / 4u + (row_{gate} + {u}u) * {q}u;"
-            ));
+            );
             // The subgroup variant keeps the weights in named values; the portable one fetches
             // them in its step loop (see the header).
             if subgroup_size.is_some() {
                 for k in 0..q {
-                    line(format!(
-                        "    let w{gate}{u}_{k} = wq(quad_{gate}{u} + {k}u);"
-                    ));
+                    let _ = writeln!(s, "    let w{gate}{u}_{k} = wq(quad_{gate}{u} + {k}u);");
                 }
             }
         }
     }
     for c in 0..quads {
-        line(format!("    var h{c} = vec4<f32>(0.0);"));
+        let _ = writeln!(s, "    var h{c} = vec4<f32>(0.0);");
     }
-    line("    workgroupBarrier();".into());
-    line("    for (var s = 0u; s < frames; s = s + 1u) {".into());
-    line("        let t = select(s, frames - 1u - s, dir == 1u);".into());
-    line(format!(
-        "        let read = (s & 1u) * {q}u;\n        let write = {q}u - read;"
+    s.push_str(concat!("    workgroupBarrier();", "\n"));
+    s.push_str(concat!(
+        "    for (var s = 0u; s < frames; s = s + 1u) {",
+        "\n"
     ));
+    s.push_str(concat!(
+        "        let t = select(s, frames - 1u - s, dir == 1u);",
+        "\n"
+    ));
+    let _ = writeln!(
+        s,
+        "        let read = (s & 1u) * {q}u;\n        let write = {q}u - read;"
+    );
     for u in 0..units {
-        line(format!("        var acc_r{u} = vec4<f32>(0.0);\n        var acc_z{u} = vec4<f32>(0.0);\n        var acc_n{u} = vec4<f32>(0.0);"));
+        let _ = writeln!(s, "        var acc_r{u} = vec4<f32>(0.0);\n        var acc_z{u} = vec4<f32>(0.0);\n        var acc_n{u} = vec4<f32>(0.0);");
     }
     match subgroup_size {
         Some(n) => {
             for m in 0..q / n {
-                line(format!(
-                    "        let v{m} = h_shared[read + lane + {}u];",
-                    m * n
-                ));
+                let _ = writeln!(s, "        let v{m} = h_shared[read + lane + {}u];", m * n);
             }
             for k in 0..q {
-                line(format!(
+                let _ = writeln!(
+                    s,
                     "        let hq{k} = subgroupBroadcast(v{}, {}u);",
                     k / n,
                     k % n
-                ));
+                );
             }
             // Unit by unit, the state quads in order, the three gates together: each
             // accumulator stays in registers across its unit's run (with the quads outermost,
@@ -169,31 +181,39 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
             for u in 0..units {
                 for k in 0..q {
                     for gate in ["r", "z", "n"] {
-                        line(format!(
+                        let _ = writeln!(
+                            s,
                             "        acc_{gate}{u} = acc_{gate}{u} + w{gate}{u}_{k} * hq{k};"
-                        ));
+                        );
                     }
                 }
             }
         }
         None => {
-            line(format!(
+            let _ = writeln!(s,
                 "        for (var k = 0u; k < {q}u; k = k + 1u) {{\n            let hq = h_shared[read + k];"
-            ));
+            );
             for u in 0..units {
                 for gate in ["r", "z", "n"] {
-                    line(format!(
+                    let _ =
+                        writeln!(s,
                         "            acc_{gate}{u} = acc_{gate}{u} + wq(quad_{gate}{u} + k) * hq;"
-                    ));
+                    );
                 }
             }
-            line("        }".into());
+            s.push_str(concat!("        }", "\n"));
         }
     }
     // g holds 6H floats per frame: forward r, z, n, then reverse r, z, n; quads of 4 units.
-    line("        let g_base = (b * frames + t) * 6u * hidden / 4u + rows / 4u;".into());
-    line("        let out_base = ((b * 2u + dir) * frames + t) * hidden / 4u + quad0;".into());
-    line("        let one = vec4<f32>(1.0);".into());
+    s.push_str(concat!(
+        "        let g_base = (b * frames + t) * 6u * hidden / 4u + rows / 4u;",
+        "\n"
+    ));
+    s.push_str(concat!(
+        "        let out_base = ((b * 2u + dir) * frames + t) * hidden / 4u + quad0;",
+        "\n"
+    ));
+    s.push_str(concat!("        let one = vec4<f32>(1.0);", "\n"));
     for c in 0..quads {
         let sums = |gate: &str| -> String {
             let parts: Vec<String> = (0..4)
@@ -201,22 +221,25 @@ pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
                 .collect();
             format!("vec4<f32>({})", parts.join(", "))
         };
-        line(format!(
+        let _ = writeln!(
+            s,
             "        let r{c} = sigmoid(g[g_base + {c}u] + {} + b_r{c});",
             sums("r")
-        ));
-        line(format!(
+        );
+        let _ = writeln!(
+            s,
             "        let z{c} = sigmoid(g[g_base + hidden / 4u + {c}u] + {} + b_z{c});",
             sums("z")
-        ));
-        line(format!(
+        );
+        let _ = writeln!(
+            s,
             "        let n{c} = tanh(g[g_base + hidden / 2u + {c}u] + r{c} * ({} + b_n{c}));",
             sums("n")
-        ));
-        line(format!("        h{c} = (1.0 - z{c}) * n{c} + z{c} * h{c};"));
-        line(format!("        h_shared[write + quad0 + {c}u] = h{c};"));
-        line(format!("        h_out[out_base + {c}u] = h{c};"));
+        );
+        let _ = writeln!(s, "        h{c} = (1.0 - z{c}) * n{c} + z{c} * h{c};");
+        let _ = writeln!(s, "        h_shared[write + quad0 + {c}u] = h{c};");
+        let _ = writeln!(s, "        h_out[out_base + {c}u] = h{c};");
     }
-    line("        workgroupBarrier();\n    }\n}".into());
+    s.push_str(concat!("        workgroupBarrier();\n    }\n}", "\n"));
     s
 }

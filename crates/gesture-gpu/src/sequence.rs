@@ -24,9 +24,8 @@
 use gesture_model::{ModelError, SequenceChunk};
 
 use crate::layout::{input_layout, Dims, InputLayout};
-use crate::{
-    bind_group, encoder, pose_buffers, record_pass, storage, GpuError, GpuGenerator, InputBuffers,
-};
+use crate::resources::{bind_group, encoder, pose_buffers, record_pass, storage, InputBuffers};
+use crate::{GpuError, GpuGenerator};
 
 /// Chunks per submission of [`GpuGenerator::run_sequence`] (96 s of audio at the default hop);
 /// longer sequences take several submissions, the seed carried over on the device.

@@ -170,9 +170,9 @@ fn input_kernel_validates_for_tiny_and_default_widths() {
 fn every_kernel_validates_with_packed_f16_weights() {
     use gesture_gpu::layout::{with_weight_format, WeightFormat};
     let [_, default] = architectures();
-    let mut sources: Vec<(String, String)> = shaders::ALL
-        .iter()
-        .map(|&(name, source)| (name.to_string(), source.to_string()))
+    let mut sources: Vec<(String, String)> = shaders::files()
+        .into_iter()
+        .map(|(name, source)| (name.to_string(), source))
         .collect();
     for form in FORMS {
         sources.push((
@@ -246,11 +246,7 @@ fn every_kernel_fits_webgpus_default_workgroup_memory() {
                 shaders::output(a.gru_hidden, a.out_hidden, Form::WrittenOut),
             ),
         ];
-        sources.extend(
-            shaders::ALL
-                .iter()
-                .map(|&(name, src)| (name, src.to_string())),
-        );
+        sources.extend(shaders::files());
         for (name, source) in sources {
             let bytes = workgroup_bytes(&source);
             assert!(

@@ -1,4 +1,6 @@
-//! The generator's shaders share one declaration of the uniform structs, matching Rust's.
+//! The generator's shaders share one declaration of the uniform structs, generated from the
+//! Rust ones (`layout::uniform_struct!`): naga lays each out with the field names, order,
+//! offsets and size that `#[repr(C)]` gives the Rust struct.
 
 use gesture_gpu::layout::{Dims, Layer};
 use gesture_gpu::project::Shape;
@@ -68,8 +70,8 @@ fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
                 shaders::project(Shape::first_layer(&arch), gesture_gpu::Form::Compact),
             ),
         ];
-        let all = shaders::ALL.iter().map(|&(f, s)| (f, s.to_string()));
-        for (file, src) in all.chain(generated) {
+        let all = shaders::files();
+        for (file, src) in all.into_iter().chain(generated) {
             let declared = src.matches(&format!("struct {name} {{")).count();
             assert_eq!(declared, 1, "{file} declares {name} {declared} times");
             let (got, span) = wgsl_fields(file, &src, name);
@@ -89,12 +91,13 @@ fn every_shader_gets_the_uniform_structs_once_and_they_match_rust() {
 fn the_seed_kernel_takes_the_widest_pose_the_layout_allows() {
     let quads = gesture_gpu::layout::MAX_POSE_DIM / 4;
     let declared = format!("const MAX_POSE_QUADS: u32 = {quads}u;");
+    let seed = shaders::seed();
     assert!(
-        shaders::SEED.contains(&declared),
+        seed.contains(&declared),
         "gru_seed.wgsl should declare `{declared}`"
     );
     // Its written-out loop reads every one of those quads.
     for k in 0..quads {
-        assert!(shaders::SEED.contains(&format!("* seed[{k}]")), "quad {k}");
+        assert!(seed.contains(&format!("* seed[{k}]")), "quad {k}");
     }
 }

@@ -61,6 +61,27 @@ pub fn random_chunk_inputs(
         .collect()
 }
 
+/// A chained sequence of `count` chunks for tests and benchmarks of the generators' sequence
+/// path: the first chunk's seed poses (drawn with `seed_salt`, zero after the seed frames) and
+/// each chunk's audio and noise (from [`random_chunk_inputs`] with `salt`).
+pub fn random_sequence(
+    arch: &crate::manifest::Architecture,
+    count: usize,
+    salt: u64,
+    seed_salt: u64,
+) -> (Vec<f32>, Vec<crate::SequenceChunk>) {
+    let mut first_seed = chunk_noise(seed_salt, 0, arch.chunk_frames * arch.pose_dim);
+    first_seed[arch.seed_frames * arch.pose_dim..].fill(0.0);
+    let chunks = random_chunk_inputs(arch, count, salt)
+        .into_iter()
+        .map(|i| crate::SequenceChunk {
+            audio: i.audio,
+            z: i.z,
+        })
+        .collect();
+    (first_seed, chunks)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use gesture_model::fast::simd::Backend;
 use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
-use gesture_model::noise::{chunk_noise, random_chunk_inputs};
-use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model, SequenceChunk};
+use gesture_model::noise::{random_chunk_inputs, random_sequence};
+use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
 
 /// Largest allowed difference from the reference, in normalised units, per element.
 const REFERENCE_TOLERANCE: f32 = 1e-5;
@@ -142,15 +142,7 @@ fn fast_matches_reference_on_the_golden_inputs() {
 fn fast_matches_reference_over_a_70_chunk_sequence() {
     let model = Model::bundled().expect("bundled model loads");
     let a = model.manifest.architecture;
-    let chunks: Vec<SequenceChunk> = random_chunk_inputs(&model.manifest.architecture, 70, 100)
-        .into_iter()
-        .map(|i| SequenceChunk {
-            audio: i.audio,
-            z: i.z,
-        })
-        .collect();
-    let mut first_seed = chunk_noise(7, 0, a.chunk_frames * a.pose_dim);
-    first_seed[a.seed_frames * a.pose_dim..].fill(0.0);
+    let (first_seed, chunks) = random_sequence(&a, 70, 100, 7);
     let want = CpuGenerator::new(model.weights.clone())
         .generate_sequence(&first_seed, &chunks, a.seed_frames)
         .expect("valid sequence");

@@ -30,3 +30,24 @@ pub fn picture_dir() -> PathBuf {
     let _ = std::fs::create_dir_all(&dir);
     dir
 }
+
+/// Per pixel, whether it differs from the backdrop, taken at each row's left edge (the
+/// renderers' backdrops are constant, or nearly so, along a row: a vertical gradient with a
+/// gentle vignette, or a flat clear colour).
+pub fn silhouette(image: &avatar::headless::Image) -> Vec<bool> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let px = |x: usize, y: usize| &image.rgba8[(y * w + x) * 4..(y * w + x) * 4 + 3];
+    let mut mask = Vec::with_capacity(w * h);
+    for y in 0..h {
+        let bg = px(0, y);
+        for x in 0..w {
+            let d: i32 = px(x, y)
+                .iter()
+                .zip(bg)
+                .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
+                .sum();
+            mask.push(d > 45);
+        }
+    }
+    mask
+}

@@ -1,11 +1,11 @@
 //! The avatar drawn into an offscreen texture that a paint callback shows in egui's pass
-//! ([`super::view_blit`]).
+//! ([`crate::view_blit`]).
 //!
 //! Why render-to-texture rather than drawing in the callback: the avatar crate's renderer opens
 //! its own render pass (MSAA, depth, resolve into the caller's view), which a paint callback
 //! (handed egui's already-open pass) cannot host. The texture has the avatar crate's headless
 //! format (`Rgba8UnormSrgb`). Without compute shaders (WebGL2) the avatar is skinned on the
-//! CPU instead ([`super::scene_cpu`]).
+//! CPU instead ([`avatar::fallback`]).
 
 use std::rc::Rc;
 
@@ -14,15 +14,15 @@ use avatar::gpu::AvatarRenderer;
 use avatar::pose::JointRotations;
 use avatar::{Avatar, Retarget};
 
-use super::scene_cpu::CpuRenderer;
-use super::view_blit::Picture;
+use crate::view_blit::Picture;
+use avatar::fallback::FallbackRenderer;
 
 /// How the avatar is skinned and drawn.
 enum Draw {
     /// The avatar crate's compute skinning + MSAA renderer (WebGPU); boxed, both being large.
     Gpu(Box<AvatarRenderer>),
     /// CPU skinning and a plain pipeline (WebGL2).
-    Cpu(Box<CpuRenderer>),
+    Cpu(Box<FallbackRenderer>),
 }
 
 /// Colour format of the offscreen target.
@@ -77,7 +77,7 @@ impl Scene {
             ))
         } else {
             Draw::Cpu(Box::new(
-                CpuRenderer::new(device, &avatar, FORMAT)
+                FallbackRenderer::new(device, &avatar, FORMAT)
                     .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
             ))
         };

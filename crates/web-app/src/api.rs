@@ -1,31 +1,5 @@
-//! The browser app: eframe (egui on wgpu) in one canvas, the avatar crate's renderer, the
-//! prosody extractor and the generator, all in wasm. The same module runs twice: on the
-//! page's main thread (drawing and the UI, from [`start`]) and in a dedicated Web Worker
-//! (analysis and generation, from [`gen_worker::gen_worker_message`]).
-//!
-//! - [`app`]: the egui panel and the avatar view, one frame at a time;
-//! - [`scene`], [`view_blit`]: the avatar drawn into a texture and shown in egui's pass;
-//! - [`gen_worker`]: the worker's side: the generators, file takes and live chunks;
-//! - [`gen_client`]: the page's side: posts audio and requests, applies the replies;
-//! - [`protocol`]: the messages between the two;
-//! - [`audio`], [`mic`]: Web Audio decoding, playback, the microphone's AudioWorklet;
-//! - [`actions`]: what the panel and the automation API can ask for;
-//! - [`clock`]: time and yielding on either thread;
-//! - this file: start-up and the automation API behind `window.gesticulate`.
-
-mod actions;
-mod app;
-mod audio;
-mod clock;
-mod gen_client;
-mod gen_worker;
-mod mic;
-mod protocol;
-mod recorder;
-mod scene;
-mod scene_cpu;
-mod state;
-mod view_blit;
+//! Start-up ([`start`]) and the automation API behind `window.gesticulate`: the functions the
+//! page's JS glue calls, each a thin wrapper over [`crate::actions`] or the shared state.
 
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -33,9 +7,10 @@ use std::rc::Rc;
 use gesture_model::manifest::Manifest;
 use wasm_bindgen::prelude::*;
 
-use gen_client::GenWorker;
-use protocol::ToWorker;
-use state::{Shared, State};
+use crate::gen_client::GenWorker;
+use crate::protocol::ToWorker;
+use crate::state::{Shared, State};
+use crate::{actions, app, audio, clock, state};
 
 thread_local! {
     /// The running page's state, for the automation API.

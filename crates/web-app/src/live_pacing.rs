@@ -1,4 +1,4 @@
-//! The live mode's timing decisions, as pure functions the page ([`crate::web`], wasm32 only)
+//! The live mode's timing decisions, as pure functions the page (wasm32 only)
 //! calls and native unit tests check: how often the generation worker re-runs the provisional
 //! chunk ([`every_frames_for`]), when the page shows which live motion frame on the audio
 //! clock ([`Schedule`]), and whether the frame being shown is speech, for the blend between

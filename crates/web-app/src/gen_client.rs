@@ -1,4 +1,4 @@
-//! The page's end of the generation worker ([`super::gen_worker`], running in
+//! The page's end of the generation worker ([`crate::gen_worker`], running in
 //! `web/js/gen-worker.js`): posts audio and requests, and applies the worker's replies to the
 //! page's [`State`]. Nothing here analyses audio or runs the generator.
 //!
@@ -13,14 +13,14 @@ use std::rc::{Rc, Weak};
 use wasm_bindgen::closure::Closure;
 use wasm_bindgen::JsCast;
 
-use super::audio::js_message;
-use super::clock::now_ms;
-use super::protocol::{FromWorker, ToWorker};
-use super::state::{
+use crate::audio::js_message;
+use crate::clock::now_ms;
+use crate::live_pacing::{is_onset, smoother_delay_s};
+use crate::protocol::{FromWorker, ToWorker};
+use crate::state::{
     GeneratorKind, Live, LiveOnset, Shared, State, LIVE_CHUNK_MARKS, LIVE_ONSETS_KEPT,
     LIVE_PLOT_FRAMES,
 };
-use crate::live_pacing::{is_onset, smoother_delay_s};
 use gesture_model::MOTION_FPS;
 
 /// The running worker and its message handlers.

@@ -1,5 +1,5 @@
-//! The messages between the page ([`super::gen_client`]) and the generation worker
-//! ([`super::gen_worker`]): plain JS objects `{ type, ... }` sent with `postMessage`, audio in
+//! The messages between the page ([`crate::gen_client`]) and the generation worker
+//! ([`crate::gen_worker`]): plain JS objects `{ type, ... }` sent with `postMessage`, audio in
 //! and poses out as `Float32Array`s whose buffers are transferred, never copied by the
 //! browser. Both ends are this crate, so one module encodes and decodes both directions.
 //!

@@ -15,9 +15,9 @@ use web_sys::{AudioContext, AudioWorkletNode, MediaStream, MediaStreamAudioSourc
 
 use crate::live_pacing::Schedule;
 
-use super::audio::js_message;
-use super::protocol::ToWorker;
-use super::state::{Live, MicState, Shared};
+use crate::audio::js_message;
+use crate::protocol::ToWorker;
+use crate::state::{Live, MicState, Shared};
 
 /// URL of the worklet module, relative to the page.
 const WORKLET_URL: &str = "js/mic-worklet.js";

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use egui::PaintCallbackInfo;
 use egui_wgpu::{CallbackResources, CallbackTrait};
 
-const BLIT_WGSL: &str = include_str!("../../../../shaders/view_blit.wgsl");
+const BLIT_WGSL: &str = include_str!("../../../shaders/view_blit.wgsl");
 
 /// The pipeline for egui's target format and the sampler, built once and kept in egui's
 /// callback resources.
@@ -35,24 +35,7 @@ impl BlitPipeline {
     fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("view blit"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-            ],
+            entries: &avatar::gpu::sampled_texture_entries(0),
         });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("view_blit.wgsl"),

@@ -9,7 +9,7 @@
 //! path's grid, shown [`DEFAULT_LOOKAHEAD_FRAMES`] behind the newest audio) and causal
 //! smoother. It never starts eframe or touches the DOM.
 //!
-//! Messages ([`super::protocol`]) come in through [`gen_worker_message`] and land in the
+//! Messages ([`crate::protocol`]) come in through [`gen_worker_message`] and land in the
 //! [`Inbox`]. Microphone blocks are analysed as each message arrives and their features go
 //! straight into the live synthesis; then the one async loop ([`run`]) is woken (it sleeps on
 //! a promise while there is nothing to do, it never polls). It takes the file jobs first,
@@ -44,8 +44,8 @@ use wasm_bindgen::prelude::*;
 
 use crate::live_pacing::every_frames_for;
 
-use super::clock::{now_ms, sleep_ms};
-use super::protocol::{FromWorker, ProbeReport, ToWorker};
+use crate::clock::{now_ms, sleep_ms};
+use crate::protocol::{FromWorker, ProbeReport, ToWorker};
 
 /// Generator batches the GPU buffers are sized for.
 const GPU_MAX_BATCH: usize = 4;

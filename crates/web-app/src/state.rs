@@ -1,5 +1,5 @@
 //! What the page knows, shared by the egui app, the automation API and the handlers of the
-//! generation worker's replies ([`super::gen_client`]).
+//! generation worker's replies ([`crate::gen_client`]).
 //!
 //! One `Rc<RefCell<State>>` (the page's main thread; generation runs in the worker, which
 //! has state of its own); nobody holds a borrow across an `await`, so they never collide.
@@ -14,9 +14,9 @@ use gesture_model::synth::Pose;
 
 use crate::live_pacing::Schedule;
 
-use super::audio::Player;
-use super::gen_client::GenWorker;
-use super::protocol::ToWorker;
+use crate::audio::Player;
+use crate::gen_client::GenWorker;
+use crate::protocol::ToWorker;
 
 pub type Shared = Rc<RefCell<State>>;
 
@@ -156,7 +156,7 @@ pub struct State {
     /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
     pub gpu_skinning: bool,
     /// The avatar file on screen, for the animated glTF export.
-    pub avatar_file: Option<std::rc::Rc<super::scene::AvatarFile>>,
+    pub avatar_file: Option<std::rc::Rc<crate::scene::AvatarFile>>,
     /// Samples per pixel of the avatar's picture (1 or 4).
     pub msaa_samples: u32,
     pub generator_kind: GeneratorKind,
@@ -194,11 +194,11 @@ pub struct State {
     /// The page's audio context (created at start; resumed on the first play).
     pub audio_ctx: Option<web_sys::AudioContext>,
     /// The running microphone, if any.
-    pub mic_handle: Option<super::mic::Mic>,
+    pub mic_handle: Option<crate::mic::Mic>,
     /// The canvas the page draws into (for recordings).
     pub canvas: Option<web_sys::HtmlCanvasElement>,
     /// A recording in progress.
-    pub recording: Option<super::recorder::Recording>,
+    pub recording: Option<crate::recorder::Recording>,
     pub mic_session: u64,
     /// Largest |GPU - CPU| difference of the start-up check of the GPU generator.
     pub gpu_check_max_diff: Option<f32>,

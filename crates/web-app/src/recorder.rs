@@ -11,8 +11,8 @@ use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
-use super::audio::js_message;
-use super::clock::now_ms;
+use crate::audio::js_message;
+use crate::clock::now_ms;
 
 /// Containers and codecs, preferred first: VP8, the lighter encoder, before VP9.
 const MIME_TYPES: [&str; 3] = [

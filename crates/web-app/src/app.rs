@@ -10,13 +10,13 @@ use egui::{Color32, Pos2, Stroke};
 use gesture_model::MOTION_FPS;
 use wasm_bindgen_futures::spawn_local;
 
-use super::actions;
-use super::clock::now_ms;
-use super::protocol::ToWorker;
-use super::scene::Scene;
-use super::state::{GeneratorKind, Live, Shared, LIVE_PLOT_FRAMES};
-use super::view_blit::BlitPipeline;
+use crate::actions;
+use crate::clock::now_ms;
 use crate::live_pacing::{smoother_delay_s, speaking_at};
+use crate::protocol::ToWorker;
+use crate::scene::Scene;
+use crate::state::{GeneratorKind, Live, Shared, LIVE_PLOT_FRAMES};
+use crate::view_blit::BlitPipeline;
 /// Live motion kept (for display and the BVH export): 60 s.
 const LIVE_KEEP_FRAMES: usize = 60 * MOTION_FPS as usize;
 /// Frames of frame-time history for the fps readout.

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-mod cli;
+mod commands;
 
 /// Speech-driven gesture synthesis: prosody features, motion, rendering and benchmarks.
 #[derive(Debug, Parser)]
@@ -20,23 +20,23 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Extract prosody (power and F0) from a WAV file as CSV.
-    Features(cli::features::FeaturesArgs),
+    Features(commands::features::FeaturesArgs),
     /// Generate gestures (motion as CSV, JSON or BVH) for a WAV file.
-    Synth(cli::synth::SynthArgs),
+    Synth(commands::synth::SynthArgs),
     /// Render the avatar (a pose, a BVH clip or gestures for speech) to PNG, headless.
-    Render(cli::render::RenderArgs),
+    Render(commands::render::RenderArgs),
     /// Measure the speed of parts of the pipeline against baselines.
     #[command(subcommand)]
-    Bench(cli::bench::BenchCommand),
+    Bench(commands::bench::BenchCommand),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Features(args) => cli::features::run(&args),
-        Command::Synth(args) => cli::synth::run(&args),
-        Command::Render(args) => cli::render::run(&args),
-        Command::Bench(command) => cli::bench::run(&command),
+        Command::Features(args) => commands::features::run(&args),
+        Command::Synth(args) => commands::synth::run(&args),
+        Command::Render(args) => commands::render::run(&args),
+        Command::Bench(command) => commands::bench::run(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

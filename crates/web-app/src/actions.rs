@@ -1,6 +1,6 @@
 //! What a user (through the panel) or a script (through `window.gesticulate`) can ask for.
 //! Each returns a readable error instead of panicking; the caller shows it in the page.
-//! Analysis and generation are requests to the generation worker ([`super::gen_client`]):
+//! Analysis and generation are requests to the generation worker ([`crate::gen_client`]):
 //! these only post them and wait, without blocking, for the replies to land in the state.
 
 use gesture_model::bvh::write_motion;
@@ -8,10 +8,10 @@ use gesture_model::synth::Pose;
 use gesture_model::MOTION_FPS;
 use wasm_bindgen::JsCast;
 
-use super::audio::{self, js_message, Player};
-use super::clock::sleep_ms;
-use super::protocol::ToWorker;
-use super::state::{MicState, Shared, State, Take};
+use crate::audio::{self, js_message, Player};
+use crate::clock::sleep_ms;
+use crate::protocol::ToWorker;
+use crate::state::{MicState, Shared, State, Take};
 
 /// Largest audio file analysed (decoded length), to keep memory bounded.
 const MAX_AUDIO_S: f64 = 15.0 * 60.0;
@@ -224,7 +224,7 @@ pub fn clamp_energy(energy: f32) -> Result<f32, String> {
 
 /// `?energy=` from the page address, if present and a number (clamped to the slider's range).
 pub fn energy_from_url() -> Option<f32> {
-    clamp_energy(super::app::url_param("energy")?.trim().parse().ok()?).ok()
+    clamp_energy(crate::app::url_param("energy")?.trim().parse().ok()?).ok()
 }
 
 /// Sets `?seed=` with the seed (no reload), so the gesture can be shared.
@@ -272,7 +272,7 @@ pub async fn start_mic(shared: &Shared) -> Result<(), String> {
         }
         s.mic_session
     };
-    match super::mic::start(shared, &ctx, session).await {
+    match crate::mic::start(shared, &ctx, session).await {
         Ok(mic) => {
             let mut s = shared.borrow_mut();
             if let Some(recording) = s.recording.as_ref() {
@@ -368,7 +368,7 @@ pub fn start_recording(shared: &Shared) -> Result<(), String> {
             .map_or("take".to_string(), |t| file_stem(&t.name).to_string())
     };
     let recording =
-        super::recorder::Recording::start(&canvas, &ctx, format!("{audio}-seed{}", s.seed))?;
+        crate::recorder::Recording::start(&canvas, &ctx, format!("{audio}-seed{}", s.seed))?;
     let tap: &web_sys::AudioNode = recording.tap.as_ref();
     if let Some(player) = s.player.as_mut() {
         player.set_tap(Some(tap.clone()));

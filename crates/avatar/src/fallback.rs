@@ -1,18 +1,29 @@
-//! The avatar on WebGL2: skinned on the CPU (`avatar::skin_cpu`, the GPU kernel's reference),
-//! drawn with one plain render pipeline (`shaders/avatar_fallback.wgsl`).
+//! The avatar for devices without compute shaders (WebGL2): skinned on the CPU
+//! ([`crate::skin_cpu`], the GPU kernel's reference) and drawn with one plain render pipeline
+//! (`shaders/avatar_fallback.wgsl`).
 //!
-//! Why: the avatar crate's renderer skins in a compute shader, which WebGL2 lacks. This path
-//! keeps the page animating in browsers without WebGPU; it draws base colours only (no
-//! textures, no MSAA), which is enough to see the gestures.
+//! [`crate::gpu::AvatarRenderer`] skins in a compute shader, which WebGL2 lacks. This path keeps
+//! the page animating in browsers without WebGPU; it draws base colours only (no textures, no
+//! MSAA, no backdrop), which is enough to see the gestures.
 
-use avatar::camera::View;
-use avatar::Avatar;
 use bytemuck::{Pod, Zeroable};
 use glam::Mat4;
 use wgpu::util::DeviceExt;
 
-const SHADER: &str = include_str!("../../../../shaders/avatar_fallback.wgsl");
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+use crate::camera::View;
+use crate::gpu::{
+    attachment, begin_pass, depth_state, opaque_target, uniform_group, ColorTarget, RenderError,
+};
+use crate::model::Avatar;
+
+const SHADER: &str = include_str!("../../../shaders/avatar_fallback.wgsl");
+/// The colour the picture is cleared to (linear RGB), behind the avatar.
+pub const CLEAR_COLOR: wgpu::Color = wgpu::Color {
+    r: 0.035,
+    g: 0.04,
+    b: 0.05,
+    a: 1.0,
+};
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -32,7 +43,7 @@ struct SceneUniform {
 }
 
 /// GPU resources of the CPU-skinned avatar.
-pub struct CpuRenderer {
+pub struct FallbackRenderer {
     pipeline: wgpu::RenderPipeline,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
@@ -45,12 +56,14 @@ pub struct CpuRenderer {
     upload: Vec<FallbackVertex>,
 }
 
-impl CpuRenderer {
+impl FallbackRenderer {
+    /// Uploads the avatar's triangles and base colours and builds the pipeline for colour
+    /// targets of `format`.
     pub fn new(
         device: &wgpu::Device,
         avatar: &Avatar,
         format: wgpu::TextureFormat,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RenderError> {
         let mut colors = Vec::with_capacity(avatar.vertex_count());
         let mut indices: Vec<u32> = Vec::new();
         for primitive in &avatar.primitives {
@@ -65,7 +78,7 @@ impl CpuRenderer {
             indices.extend(primitive.indices.iter().map(|i| base + i));
         }
         if colors.is_empty() || indices.is_empty() {
-            return Err("the avatar has no triangles to draw".to_string());
+            return Err(RenderError::Empty);
         }
         let vertices = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("fallback avatar vertices"),
@@ -88,27 +101,7 @@ impl CpuRenderer {
             label: Some("avatar_fallback"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
         });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fallback scene"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
-        let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("fallback scene"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: scene.as_entire_binding(),
-            }],
-        });
+        let (layout, scene_group) = uniform_group(device, "fallback scene", &scene);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("fallback avatar"),
             bind_group_layouts: &[Some(&layout)],
@@ -131,20 +124,10 @@ impl CpuRenderer {
                 module: &module,
                 entry_point: Some("fs_main"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
+                targets: &opaque_target(format),
             }),
             primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
+            depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Less)),
             multisample: wgpu::MultisampleState::default(),
             multiview_mask: None,
             cache: None,
@@ -162,7 +145,8 @@ impl CpuRenderer {
         })
     }
 
-    /// Skins the avatar with `palette` on the CPU and records its drawing into `target`.
+    /// Skins the avatar with `palette` ([`Avatar::palette_matrices`]) on the CPU and records its
+    /// drawing into `target` (a view of a `size_px` texture of the renderer's format).
     #[allow(clippy::too_many_arguments)]
     pub fn encode(
         &mut self,
@@ -179,7 +163,7 @@ impl CpuRenderer {
         let mut colors = self.colors.iter();
         for primitive in &avatar.primitives {
             for v in &primitive.vertices {
-                let s = avatar::skin_cpu::skin_vertex(v, palette);
+                let s = crate::skin_cpu::skin_vertex(v, palette);
                 self.upload.push(FallbackVertex {
                     position: s.position.to_array(),
                     normal: s.normal.to_array(),
@@ -197,55 +181,25 @@ impl CpuRenderer {
         };
         queue.write_buffer(&self.scene, 0, bytemuck::bytes_of(&uniform));
         if self.depth.as_ref().is_none_or(|(s, _)| *s != size_px) {
-            let depth = device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some("fallback depth"),
-                    size: wgpu::Extent3d {
-                        width: size_px.0,
-                        height: size_px.1,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: DEPTH_FORMAT,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default());
+            let depth = attachment(
+                device,
+                size_px,
+                1,
+                crate::gpu::DEPTH_FORMAT,
+                "fallback depth",
+            );
             self.depth = Some((size_px, depth));
         }
         let Some((_, depth)) = self.depth.as_ref() else {
             return;
         };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("fallback avatar"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: 0.035,
-                        g: 0.04,
-                        b: 0.05,
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let color = ColorTarget {
+            view: target,
+            resolve_target: None,
+            clear: CLEAR_COLOR,
+            store: wgpu::StoreOp::Store,
+        };
+        let mut pass = begin_pass(encoder, "fallback avatar", color, depth);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.scene_group, &[]);
         pass.set_vertex_buffer(0, self.vertices.slice(..));
