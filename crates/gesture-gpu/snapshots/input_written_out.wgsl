@@ -25,14 +25,14 @@
 // workgroup-memory read at a constant address outside any control flow costs about what a
 // register does. So every input value is loaded that way once (phase 1), and phases 2 to 4
 // are straight-line code: all loops over inputs and rows written out, no branch around a
-// read (only around stores), every invocation computing every layer. On an AVX2 host this
-// took the kernel from 0.99 to 0.3 ms per chunk. Each fetched weight texel feeds 17 frames,
+// read (only around stores), every invocation computing every layer (docs/PERFORMANCE.md
+// has the kernel's figures). Each fetched weight texel feeds 17 frames,
 // and the noise and seed columns of W_ih (56% of the default model's GRU-1 input) are fetched
 // once per chunk here instead of once per block of frames in the projection.
 //
 // Compact form (devices without fixed-width subgroups: the browser): the same phases, the
-// loops over the inputs kept as WGSL loops (SwiftShader compiles it in ~1 s at page start,
-// the written-out form in ~3 s).
+// loops over the inputs kept as WGSL loops (SwiftShader, which compiles it at page start,
+// compiles it several times faster than the written-out form).
 
 @group(0) @binding(2) var<storage, read> inputs: array<f32>;
 @group(0) @binding(3) var<storage, read_write> x0: array<f32>;

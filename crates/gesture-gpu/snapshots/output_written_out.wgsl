@@ -13,8 +13,8 @@
 // loads of the input frames and of the hidden layer were ~90% of this kernel when each
 // invocation read them itself. Here each input value is loaded that way once per workgroup
 // (the copy), and both layers' loops over their inputs are written out so that every read of
-// workgroup memory is at a constant address, which costs about what a register does: the
-// kernel went from 1.7 to 0.23 ms per chunk on lavapipe (AVX2). The weights, which differ per
+// workgroup memory is at a constant address, which costs about what a register does
+// (docs/PERFORMANCE.md has the kernel's figures). The weights, which differ per
 // invocation, come from the weight texture (a gather, far cheaper than the lane loop); each
 // fetch feeds all 17 frames. Invocations past out_hidden (layer 1) or the pose width (layer
 // 2) compute on the last row and store nothing, so no branch encloses the reads. On real
@@ -23,7 +23,7 @@
 //
 // Compact form (devices without fixed-width subgroups: the browser): the same phases, the
 // loops over the inputs kept as WGSL loops. SwiftShader compiles every pipeline when the
-// page starts; this form takes it ~1.3 s, the written-out one ~9.5 s.
+// page starts, and it compiles this form several times faster than the written-out one.
 
 @group(0) @binding(2) var<storage, read> x: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> poses: array<f32>;

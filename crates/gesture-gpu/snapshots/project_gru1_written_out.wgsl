@@ -20,22 +20,21 @@
 // chunk's 34 frames take 2 fetches of each weight), the packed f16 pairs halve the fetches.
 // The input reads at constant workgroup addresses cost less: sharing them among a subgroup's
 // lanes by broadcast made the kernel slower, and 4-row x 17-frame blocks beat 8 x 9 (4
-// fetches of each weight per chunk) by ~20% at about the same code size (SwiftShader's
+// fetches of each weight per chunk) at about the same code size (SwiftShader's
 // compile time grows with it). No invocation is masked off (no early return; rows past the
 // end are clamped and not stored). On llvmpipe the copy of the frames into workgroup memory
 // and the stores are loops over the SIMD lanes (a storage load or store whose address differs
 // per invocation inserts or extracts each lane's value through the stack): workgroups of 192
 // (768 rows, 4 per chunk of the default model) copy the frames a third as often as
-// workgroups of 64 did, and each invocation stores a vec4 per frame, not four floats; the
-// GRU-2 projection went from 1.68 to 1.12 ms per chunk on an AVX2 host. The accumulators are
-// named values, not an array (an
+// workgroups of 64 did, and each invocation stores a vec4 per frame, not four floats
+// (docs/PERFORMANCE.md has the figures). The accumulators are named values, not an array (an
 // indexed private array is a per-lane gather). On real GPUs the shared-memory tile is the
 // usual blocked matrix product and the unrolled loop what a compiler would produce; a layer
 // still gives hundreds of invocations per chunk and thousands per batch.
 //
 // Compact form (devices without fixed-width subgroups: the browser): the loop over the input
 // quads is a WGSL loop over pairs of quads; SwiftShader, which compiles every pipeline when
-// the page starts, takes ~1-2 s for it against ~4-8.5 s for the written-out one.
+// the page starts, compiles it several times faster than the written-out one.
 
 @group(0) @binding(2) var<uniform> layer: Layer;
 @group(0) @binding(3) var<storage, read> x: array<vec4<f32>>;

@@ -23,8 +23,8 @@
 // (lavapipe: 8): each lane reads only Q / S state quads (lane l: quads l, l + S, ...) and
 // takes the others from its neighbours with subgroupBroadcast at constant lanes, which is a
 // register shuffle; and 8 units per invocation, so that the default width's workgroup is 4
-// subgroups (with 2 units, 16 subgroups, the kernel took 3.06 ms per chunk on an AVX2 host
-// against 1.95; 16 units were no faster and slower to compile). Owning 4 consecutive units
+// subgroups (with 2 units, 16 subgroups, it ran at about half the speed; 16 units were no
+// faster and slower to compile; docs/PERFORMANCE.md has the figures). Owning 4 consecutive units
 // per quad makes each step's projection loads and state and output stores vec4 (a quarter of
 // the lane loops of scalar ones). It relies on the workgroup being whole subgroups. The state
 // is double-buffered in workgroup memory (step s reads copy s % 2, writes the other), so one
@@ -35,7 +35,7 @@
 // The portable variant (no fixed-width subgroups: the browser) keeps 4 units per invocation
 // but fetches the weights from the texture inside the step loop, in a WGSL loop over the state
 // quads: real GPUs serve those fetches from their texture caches, and SwiftShader, which
-// compiles every pipeline when the page starts, takes 0.25 s for it against 5.4 s with the
+// compiles every pipeline when the page starts, compiles it many times faster than with the
 // weights in named values.
 
 @group(0) @binding(2) var<uniform> layer: Layer;

@@ -38,8 +38,9 @@ pub(crate) fn weight_quad(
 /// Written out, every read of workgroup memory is at a compile-time-constant address in
 /// straight-line code, which is what makes the kernels fast on llvmpipe (see DEVELOPERS.md).
 /// Compact, they are WGSL loops: the code is a fraction of the size, which is what the browser
-/// needs (SwiftShader compiles every pipeline when the page starts; the written-out kernels
-/// took ~30 s there, the compact ones a few) and what real GPUs' compilers expect.
+/// needs (SwiftShader compiles every pipeline when the page starts, and the written-out kernels
+/// take many times longer there; docs/PERFORMANCE.md has the figures) and what real GPUs'
+/// compilers expect.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Form {
     WrittenOut,

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod bench_features;
 pub mod bench_generator;
 pub mod bench_live;
+pub mod bench_precision;
 pub mod features;
 pub mod render;
 pub mod synth;

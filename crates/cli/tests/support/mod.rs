@@ -1,4 +1,5 @@
 //! Helpers shared by the CLI integration tests: run the binary, find shared speech.
+#![allow(dead_code)] // Each test crate compiles this module and uses part of it.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
