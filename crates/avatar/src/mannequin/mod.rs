@@ -3,10 +3,13 @@
 //! `cargo run -p avatar --bin make-mannequin`).
 //!
 //! No freely redistributable humanoid ships in a package registry, so the project makes its own.
+//! It stands on its own legs (the model drives none of them: they are skinned to the hips) and
+//! has hands with a thumb and four fingers in a relaxed pose (skinned to the hand bones).
 //! The shape is a signed distance field ([`body`]) meshed by surface nets ([`surface_nets`]),
-//! then simplified where the surface is flat (meshoptimizer, within [`SIMPLIFY_ERROR_CM`]):
-//! software rasterisers, the browser's fallback, pay per triangle. Skin weights come from
-//! distances to the bones (up to 4 influences, summing to 1).
+//! the body on one grid and each hand on a finer one, then simplified where the surface is flat
+//! (meshoptimizer, within [`SIMPLIFY_ERROR_CM`]): software rasterisers, the browser's fallback,
+//! pay per triangle. Skin weights come from distances to the bones (up to 4 influences, summing
+//! to 1).
 //!
 //! The glTF joints are the 13 joints of the Takeuchi skeleton with its offsets (centimetres)
 //! unchanged, so the model's local rotations apply to them as they are. A parent node turns the
@@ -19,8 +22,8 @@ pub mod surface_nets;
 use gesture_model::skeleton::{rest_positions_cm, SKELETON};
 use glam::{Mat4, Quat, UVec3, Vec3};
 
-/// Grid spacing of the surface, in centimetres: fine enough for the thumb, small enough that
-/// the asset stays around a megabyte.
+/// Grid spacing of the body's surface, in centimetres (the hands have their own,
+/// [`HAND_CELL_CM`]): fine enough for the face, small enough that the asset stays small.
 pub const CELL_CM: f32 = 0.5;
 
 /// How far the simplified surface may stray from the meshed one, in centimetres: a tenth of
@@ -38,20 +41,35 @@ pub struct MannequinMesh {
     pub indices: Vec<u32>,
 }
 
-/// Builds the mannequin's mesh.
+/// Grid spacing of the hands, in centimetres: fine enough to part the fingers.
+pub const HAND_CELL_CM: f32 = 0.12;
+
+/// Builds the mannequin's mesh: the body (standing, down to the floor) on one grid and each
+/// hand on a finer one of its own, overlapping the forearm at the wrist.
 pub fn build_mesh() -> MannequinMesh {
     let body = body::Body::default();
+    let floor = body::FLOOR_Y_CM;
     let grid = surface_nets::Grid {
-        origin: Vec3::new(-59.0, 44.0, -10.0),
+        origin: Vec3::new(-59.0, floor - 1.5, -13.5),
         cell: CELL_CM,
         dims: UVec3::new(
             (118.0 / CELL_CM) as u32 + 1,
-            (64.0 / CELL_CM) as u32 + 1,
-            (20.0 / CELL_CM) as u32 + 1,
+            ((109.5 - floor) / CELL_CM) as u32 + 1,
+            (24.0 / CELL_CM) as u32 + 1,
         ),
     };
     // The torso's squashed cones change at most 1.4 cm per cm.
-    let iso = simplify(surface_nets::mesh(&grid, 1.5, &|p| body.sdf(p)));
+    let mut iso = simplify(surface_nets::mesh(&grid, 1.5, &|p| body.sdf(p)));
+    let (lo, hi) = body.hand_box();
+    let hand_grid = surface_nets::Grid {
+        origin: lo,
+        cell: HAND_CELL_CM,
+        dims: ((hi - lo) / HAND_CELL_CM).as_uvec3() + UVec3::ONE,
+    };
+    let left_hand = simplify(surface_nets::mesh(&hand_grid, 1.5, &|p| body.hand(p)));
+    let right_hand = mirrored(&left_hand);
+    append(&mut iso, &left_hand);
+    append(&mut iso, &right_hand);
     let bones = body.bones();
     let (joints, weights) = iso
         .positions
@@ -65,6 +83,28 @@ pub fn build_mesh() -> MannequinMesh {
         weights,
         indices: iso.indices,
     }
+}
+
+/// The mesh mirrored left to right (`x -> -x`), its triangles turned to stay counter-clockwise.
+fn mirrored(mesh: &surface_nets::IsoMesh) -> surface_nets::IsoMesh {
+    let flip = |v: &Vec3| Vec3::new(-v.x, v.y, v.z);
+    surface_nets::IsoMesh {
+        positions: mesh.positions.iter().map(flip).collect(),
+        normals: mesh.normals.iter().map(flip).collect(),
+        indices: mesh
+            .indices
+            .chunks_exact(3)
+            .flat_map(|t| [t[0], t[2], t[1]])
+            .collect(),
+    }
+}
+
+/// Appends `part`'s vertices and triangles to `mesh`.
+fn append(mesh: &mut surface_nets::IsoMesh, part: &surface_nets::IsoMesh) {
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend_from_slice(&part.positions);
+    mesh.normals.extend_from_slice(&part.normals);
+    mesh.indices.extend(part.indices.iter().map(|i| base + i));
 }
 
 /// The surface with fewer triangles where it is flat (the kept vertices keep their positions
