@@ -1,6 +1,7 @@
 // The browser's fallback avatar shading (WebGL2, no compute shaders): vertices skinned on the
-// CPU arrive with their material's base colour; a key and a fill light and a sky/ground
-// ambient, in linear colour (the sRGB target encodes it). Simpler than avatar_mesh.wgsl on
+// CPU arrive with their material's base colour (rgb) and whether it is lit (w: 1 lit, 0 unlit);
+// a key and a fill light and a sky/ground ambient, in linear colour (the sRGB target encodes
+// it). Simpler than avatar_mesh.wgsl on
 // purpose: it must run where only WebGL2 exists.
 
 struct Scene {
@@ -15,13 +16,13 @@ struct Scene {
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
-    @location(2) color: vec3<f32>,
+    @location(2) color: vec4<f32>,
 }
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
-    @location(1) color: vec3<f32>,
+    @location(1) color: vec4<f32>,
 }
 
 @vertex
@@ -40,5 +41,5 @@ fn fs_main(v: VertexOut) -> @location(0) vec4<f32> {
     let fill = 0.5 * (dot(n, scene.fill_dir.xyz) * 0.5 + 0.5);
     let sky = 0.5 * (dot(n, scene.up.xyz) * 0.5 + 0.5);
     let light = 0.85 * key + 0.3 * fill + 0.15 + 0.15 * sky;
-    return vec4<f32>(v.color * light, 1.0);
+    return vec4<f32>(mix(v.color.rgb, v.color.rgb * light, v.color.w), 1.0);
 }

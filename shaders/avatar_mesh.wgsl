@@ -1,5 +1,6 @@
 // Shading of the skinned avatar: base colour (factor * sRGB texture), a warm key light, a cool
-// wrapped fill light, a rim light from behind, a sky/ground ambient and a soft highlight.
+// wrapped fill light, a rim light from behind, a sky/ground ambient and a soft highlight; an
+// unlit material (`lit.x` = 0: KHR_materials_unlit, MToon) is its base colour as it is.
 // Colours are linear; the render target's sRGB format encodes them.
 
 struct Scene {
@@ -13,6 +14,8 @@ struct Scene {
 
 struct MaterialParams {
     base_color: vec4<f32>,
+    // x: 1 lit, 0 unlit.
+    lit: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> scene: Scene;
@@ -63,5 +66,5 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         + key * vec3<f32>(1.00, 0.93, 0.84) * 0.95
         + fill * vec3<f32>(0.55, 0.64, 0.80) * 0.35;
     let colour = albedo.rgb * light + vec3<f32>(spec) + rim * vec3<f32>(0.70, 0.78, 0.95) * 0.45;
-    return vec4<f32>(colour, 1.0);
+    return vec4<f32>(mix(albedo.rgb, colour, material.lit.x), 1.0);
 }

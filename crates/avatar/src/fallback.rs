@@ -30,7 +30,8 @@ pub const CLEAR_COLOR: wgpu::Color = wgpu::Color {
 struct FallbackVertex {
     position: [f32; 3],
     normal: [f32; 3],
-    color: [f32; 3],
+    /// Base colour (rgb) and whether it is lit (w: 1 lit, 0 unlit).
+    color: [f32; 4],
 }
 
 #[repr(C)]
@@ -50,8 +51,8 @@ pub struct FallbackRenderer {
     index_count: u32,
     scene: wgpu::Buffer,
     scene_group: wgpu::BindGroup,
-    /// Base colour of every vertex, in upload order.
-    colors: Vec<[f32; 3]>,
+    /// Base colour and lighting of every vertex, in upload order.
+    colors: Vec<[f32; 4]>,
     depth: Option<((u32, u32), wgpu::TextureView)>,
     upload: Vec<FallbackVertex>,
 }
@@ -71,8 +72,9 @@ impl FallbackRenderer {
             let c = avatar
                 .materials
                 .get(primitive.material)
-                .map_or([0.8, 0.8, 0.8], |m| {
-                    [m.base_color[0], m.base_color[1], m.base_color[2]]
+                .map_or([0.8, 0.8, 0.8, 1.0], |m| {
+                    let lit = if m.unlit { 0.0 } else { 1.0 };
+                    [m.base_color[0], m.base_color[1], m.base_color[2], lit]
                 });
             colors.extend(std::iter::repeat_n(c, primitive.vertices.len()));
             indices.extend(primitive.indices.iter().map(|i| base + i));
@@ -117,7 +119,7 @@ impl FallbackRenderer {
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: std::mem::size_of::<FallbackVertex>() as u64,
                     step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3],
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4],
                 })],
             },
             fragment: Some(wgpu::FragmentState {
@@ -167,7 +169,7 @@ impl FallbackRenderer {
                 self.upload.push(FallbackVertex {
                     position: s.position.to_array(),
                     normal: s.normal.to_array(),
-                    color: colors.next().copied().unwrap_or([0.8; 3]),
+                    color: colors.next().copied().unwrap_or([0.8, 0.8, 0.8, 1.0]),
                 });
             }
         }

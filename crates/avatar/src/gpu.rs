@@ -79,6 +79,18 @@ struct SceneUniform {
     up: [f32; 4],
 }
 
+/// A material's uniform (`MaterialParams` in `avatar_mesh.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct MaterialParams {
+    /// Linear RGBA factor.
+    base_color: [f32; 4],
+    /// x: 1 to light the material, 0 to draw its base colour as it is ([`Material::unlit`]).
+    ///
+    /// [`Material::unlit`]: crate::model::Material::unlit
+    lit: [f32; 4],
+}
+
 /// One indexed draw of a primitive.
 struct Draw {
     first_index: u32,
@@ -427,9 +439,13 @@ impl AvatarRenderer {
                     .base_color_texture
                     .filter(|&t| t < white_view)
                     .unwrap_or(white_view);
+                let params = MaterialParams {
+                    base_color: m.base_color,
+                    lit: [if m.unlit { 0.0 } else { 1.0 }, 0.0, 0.0, 0.0],
+                };
                 let uniform = storage(
                     "avatar material",
-                    bytemuck::cast_slice(&m.base_color),
+                    bytemuck::bytes_of(&params),
                     wgpu::BufferUsages::UNIFORM,
                 );
                 let material = device.create_bind_group(&wgpu::BindGroupDescriptor {

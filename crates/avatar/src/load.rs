@@ -128,6 +128,7 @@ fn convert(
                 base_color_texture: pbr
                     .base_color_texture()
                     .map(|info| info.texture().source().index()),
+                unlit: false,
             }
         })
         .collect();
@@ -270,14 +271,55 @@ fn convert(
     })
 }
 
-/// Adds the VRM humanoid map of the file `bytes` (a glTF binary or JSON) to `avatar`, with
-/// its node indices turned into the avatar's; bones that name no node are left out.
+/// Indices of the materials of the glTF JSON `doc` that are to be drawn unlit (see
+/// [`Material::unlit`]).
+fn unlit_materials(doc: &serde_json::Value) -> Vec<usize> {
+    let empty = Vec::new();
+    let materials = doc["materials"].as_array().unwrap_or(&empty);
+    // VRM 0.x: `materialProperties` entries name their material and its Unity shader.
+    let vrm0 = doc["extensions"]["VRM"]["materialProperties"]
+        .as_array()
+        .unwrap_or(&empty);
+    let vrm0_unlit = |name: Option<&str>, index: usize| {
+        let entry = vrm0
+            .get(index)
+            .filter(|e| e["name"].as_str() == name)
+            .or_else(|| vrm0.iter().find(|e| e["name"].as_str() == name));
+        entry
+            .and_then(|e| e["shader"].as_str())
+            .is_some_and(|shader| {
+                shader.starts_with("VRM/MToon") || shader.starts_with("VRM/Unlit")
+            })
+    };
+    materials
+        .iter()
+        .enumerate()
+        .filter(|(i, m)| {
+            let extensions = &m["extensions"];
+            extensions.get("KHR_materials_unlit").is_some()
+                || extensions.get("VRMC_materials_mtoon").is_some()
+                || vrm0_unlit(m["name"].as_str(), *i)
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Adds what the `gltf` crate does not read from the file `bytes` (a glTF binary or JSON) to
+/// `avatar`: which materials are unlit, and the VRM humanoid map, its node indices turned into
+/// the avatar's (bones that name no node are left out).
 fn with_humanoid(mut avatar: Avatar, bytes: &[u8]) -> Avatar {
     let doc = if bytes.starts_with(b"glTF") {
         crate::glb::split_glb(bytes).ok().map(|(doc, _)| doc)
     } else {
         serde_json::from_slice(bytes).ok()
     };
+    if let Some(doc) = doc.as_ref() {
+        for i in unlit_materials(doc) {
+            if let Some(material) = avatar.materials.get_mut(i) {
+                material.unlit = true;
+            }
+        }
+    }
     let Some(humanoid) = doc
         .as_ref()
         .and_then(crate::humanoid::Humanoid::from_gltf_json)

@@ -75,6 +75,11 @@ pub struct Material {
     pub base_color: [f32; 4],
     /// Index into [`Avatar::textures`] of the base-colour texture (sRGB).
     pub base_color_texture: Option<usize>,
+    /// Drawn as its base colour without lighting: the file asks for it (the
+    /// `KHR_materials_unlit` extension, a VRM 1.0 `VRMC_materials_mtoon` material or a VRM 0.x
+    /// MToon or unlit shader). Toon-shaded avatars are painted with their shading in the
+    /// texture, and lit a second time they look dull and blotchy.
+    pub unlit: bool,
 }
 
 impl Default for Material {
@@ -83,6 +88,7 @@ impl Default for Material {
             name: "default".to_string(),
             base_color: [0.8, 0.8, 0.8, 1.0],
             base_color_texture: None,
+            unlit: false,
         }
     }
 }
