@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use crate::camera::View;
+use crate::fallback::FallbackRenderer;
 use crate::gpu::{AvatarRenderer, RenderError};
 use crate::model::Avatar;
 use crate::pose::JointRotations;
@@ -294,11 +295,19 @@ impl OffscreenTarget {
     }
 }
 
+/// Which renderer draws an [`OffscreenAvatar`].
+pub enum OffscreenRenderer {
+    /// The WebGPU renderer (compute skinning, textures, MSAA).
+    Gpu(Box<AvatarRenderer>),
+    /// The WebGL2 fallback (CPU skinning, base colours).
+    Fallback(Box<FallbackRenderer>),
+}
+
 /// An avatar ready to render offscreen: renderer, retargeting and a colour target.
 pub struct OffscreenAvatar {
     pub avatar: Avatar,
     pub retarget: Retarget,
-    pub renderer: AvatarRenderer,
+    pub renderer: OffscreenRenderer,
     pub view: View,
     target: OffscreenTarget,
 }
@@ -333,15 +342,49 @@ impl OffscreenAvatar {
         samples: u32,
     ) -> Result<Self, RenderError> {
         let renderer = AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)?;
+        Ok(Self::framed(
+            device,
+            avatar,
+            retarget,
+            size,
+            OffscreenRenderer::Gpu(Box::new(renderer)),
+        ))
+    }
+
+    /// As [`Self::new`], drawn by the WebGL2 fallback ([`FallbackRenderer`]), as the page
+    /// draws where there are no compute shaders.
+    pub fn fallback(
+        device: &wgpu::Device,
+        avatar: Avatar,
+        retarget: Retarget,
+        size: (u32, u32),
+    ) -> Result<Self, RenderError> {
+        let renderer = FallbackRenderer::new(device, &avatar, FORMAT)?;
+        Ok(Self::framed(
+            device,
+            avatar,
+            retarget,
+            size,
+            OffscreenRenderer::Fallback(Box::new(renderer)),
+        ))
+    }
+
+    fn framed(
+        device: &wgpu::Device,
+        avatar: Avatar,
+        retarget: Retarget,
+        size: (u32, u32),
+        renderer: OffscreenRenderer,
+    ) -> Self {
         let target = OffscreenTarget::new(device, size);
         let view = rest_view(&avatar, &retarget, target.aspect());
-        Ok(Self {
+        Self {
             avatar,
             retarget,
             renderer,
             view,
             target,
-        })
+        }
     }
 
     /// Renders the avatar in the model pose `rotations` and reads the picture back.
@@ -353,15 +396,27 @@ impl OffscreenAvatar {
     ) -> Result<Image, RenderError> {
         let locals = self.retarget.pose(&self.avatar, rotations);
         let world = self.avatar.world_matrices(&locals);
-        self.renderer
-            .set_palette(queue, &self.avatar.palette_matrices(&world))?;
-        self.renderer
-            .set_view(queue, &self.view, self.target.aspect());
+        let palette = self.avatar.palette_matrices(&world);
         let view = self.target.view();
-        let (width, height) = self.target.size();
+        let size = self.target.size();
         let mut encoder = device.create_command_encoder(&Default::default());
-        self.renderer
-            .encode(device, &mut encoder, &view, width, height);
+        match &mut self.renderer {
+            OffscreenRenderer::Gpu(renderer) => {
+                renderer.set_palette(queue, &palette)?;
+                renderer.set_view(queue, &self.view, self.target.aspect());
+                renderer.encode(device, &mut encoder, &view, size.0, size.1);
+            }
+            OffscreenRenderer::Fallback(renderer) => renderer.encode(
+                device,
+                queue,
+                &mut encoder,
+                &view,
+                size,
+                &self.avatar,
+                &palette,
+                &self.view,
+            ),
+        }
         self.target.read(device, queue, encoder)
     }
 }

@@ -4,7 +4,7 @@
 mod support;
 
 use avatar::fallback::FallbackRenderer;
-use avatar::headless::{OffscreenAvatar, OffscreenTarget, FORMAT};
+use avatar::headless::{OffscreenAvatar, FORMAT};
 use avatar::pose::NamedPose;
 use avatar::{Avatar, Retarget};
 
@@ -25,25 +25,12 @@ fn check(device: &wgpu::Device, queue: &wgpu::Queue, name: &str, avatar: Avatar)
     let mut reference =
         OffscreenAvatar::with_samples(device, queue, avatar.clone(), retarget.clone(), SIZE, 1)
             .expect("WebGPU renderer");
-    let mut fallback = FallbackRenderer::new(device, &avatar, FORMAT).expect("fallback renderer");
-    let target = OffscreenTarget::new(device, SIZE);
+    let mut fallback =
+        OffscreenAvatar::fallback(device, avatar, retarget, SIZE).expect("fallback renderer");
     for pose in NamedPose::ALL {
         let rotations = pose.rotations();
         let want = reference.render(device, queue, &rotations).expect("render");
-        let world = avatar.world_matrices(&retarget.pose(&avatar, &rotations));
-        let palette = avatar.palette_matrices(&world);
-        let mut encoder = device.create_command_encoder(&Default::default());
-        fallback.encode(
-            device,
-            queue,
-            &mut encoder,
-            &target.view(),
-            SIZE,
-            &avatar,
-            &palette,
-            &reference.view,
-        );
-        let got = target.read(device, queue, encoder).expect("read back");
+        let got = fallback.render(device, queue, &rotations).expect("render");
         let (a, b) = (support::silhouette(&want), support::silhouette(&got));
         let cover = b.iter().filter(|&&x| x).count() as f64 / b.len() as f64;
         let overlap = iou(&a, &b);

@@ -4,9 +4,8 @@
 
 mod support;
 
-use avatar::fallback::FallbackRenderer;
 use avatar::glb::{join_glb, split_glb};
-use avatar::headless::{Image, OffscreenAvatar, OffscreenTarget, FORMAT};
+use avatar::headless::{Image, OffscreenAvatar};
 use avatar::pose::NamedPose;
 use avatar::{Avatar, Retarget};
 use serde_json::json;
@@ -91,24 +90,11 @@ fn draw_both(device: &wgpu::Device, queue: &wgpu::Queue, avatar: Avatar) -> [Ima
     let mut webgpu =
         OffscreenAvatar::with_samples(device, queue, avatar.clone(), retarget.clone(), SIZE, 1)
             .expect("WebGPU renderer");
-    let first = webgpu.render(device, queue, &rotations).expect("render");
-    let mut fallback = FallbackRenderer::new(device, &avatar, FORMAT).expect("fallback");
-    let target = OffscreenTarget::new(device, SIZE);
-    let world = avatar.world_matrices(&retarget.pose(&avatar, &rotations));
-    let mut encoder = device.create_command_encoder(&Default::default());
-    fallback.encode(
-        device,
-        queue,
-        &mut encoder,
-        &target.view(),
-        SIZE,
-        &avatar,
-        &avatar.palette_matrices(&world),
-        &webgpu.view,
-    );
+    let mut fallback =
+        OffscreenAvatar::fallback(device, avatar, retarget, SIZE).expect("fallback renderer");
     [
-        first,
-        target.read(device, queue, encoder).expect("read back"),
+        webgpu.render(device, queue, &rotations).expect("render"),
+        fallback.render(device, queue, &rotations).expect("render"),
     ]
 }
 
