@@ -51,7 +51,7 @@ pub fn load_file(path: &Path) -> Result<Avatar, LoadError> {
         return load_glb(&bytes);
     }
     let (document, buffers, images) = gltf::import(path)?;
-    Ok(with_humanoid(
+    Ok(with_extensions(
         convert(&document, &buffers, &images)?,
         &bytes,
     ))
@@ -60,7 +60,7 @@ pub fn load_file(path: &Path) -> Result<Avatar, LoadError> {
 /// Loads an avatar from the bytes of a `.glb` (or a self-contained `.gltf`).
 pub fn load_glb(bytes: &[u8]) -> Result<Avatar, LoadError> {
     let (document, buffers, images) = gltf::import_slice(bytes)?;
-    Ok(with_humanoid(convert(&document, &buffers, &images)?, bytes))
+    Ok(with_extensions(convert(&document, &buffers, &images)?, bytes))
 }
 
 fn name_or(name: Option<&str>, fallback: String) -> String {
@@ -307,7 +307,7 @@ fn unlit_materials(doc: &serde_json::Value) -> Vec<usize> {
 /// Adds what the `gltf` crate does not read from the file `bytes` (a glTF binary or JSON) to
 /// `avatar`: which materials are unlit, and the VRM humanoid map, its node indices turned into
 /// the avatar's (bones that name no node are left out).
-fn with_humanoid(mut avatar: Avatar, bytes: &[u8]) -> Avatar {
+fn with_extensions(mut avatar: Avatar, bytes: &[u8]) -> Avatar {
     let doc = if bytes.starts_with(b"glTF") {
         crate::glb::split_glb(bytes).ok().map(|(doc, _)| doc)
     } else {
