@@ -60,7 +60,10 @@ pub fn load_file(path: &Path) -> Result<Avatar, LoadError> {
 /// Loads an avatar from the bytes of a `.glb` (or a self-contained `.gltf`).
 pub fn load_glb(bytes: &[u8]) -> Result<Avatar, LoadError> {
     let (document, buffers, images) = gltf::import_slice(bytes)?;
-    Ok(with_extensions(convert(&document, &buffers, &images)?, bytes))
+    Ok(with_extensions(
+        convert(&document, &buffers, &images)?,
+        bytes,
+    ))
 }
 
 fn name_or(name: Option<&str>, fallback: String) -> String {

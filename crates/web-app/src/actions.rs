@@ -352,14 +352,15 @@ pub fn export_glb(shared: &Shared) -> Result<usize, String> {
     Ok(bytes.len())
 }
 
-/// Starts recording the canvas and the take's audio (the file playing, or the microphone).
+/// Starts recording the avatar view and the take's audio (the file playing, or the
+/// microphone).
 pub fn start_recording(shared: &Shared) -> Result<(), String> {
     if shared.borrow().recording.is_some() {
         return Err("a recording is already running".to_string());
     }
     let ctx = audio_context(shared)?;
     let mut s = shared.borrow_mut();
-    let canvas = s.canvas.clone().ok_or("the page has no canvas")?;
+    let view_px = s.view_px.ok_or("the avatar view has not been drawn yet")?;
     let audio = if s.mic_handle.is_some() {
         "microphone".to_string()
     } else {
@@ -368,7 +369,7 @@ pub fn start_recording(shared: &Shared) -> Result<(), String> {
             .map_or("take".to_string(), |t| file_stem(&t.name).to_string())
     };
     let recording =
-        crate::recorder::Recording::start(&canvas, &ctx, format!("{audio}-seed{}", s.seed))?;
+        crate::recorder::Recording::start(view_px, &ctx, format!("{audio}-seed{}", s.seed))?;
     let tap: &web_sys::AudioNode = recording.tap.as_ref();
     if let Some(player) = s.player.as_mut() {
         player.set_tap(Some(tap.clone()));

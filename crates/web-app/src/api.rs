@@ -170,6 +170,13 @@ pub fn status() -> Result<String, JsValue> {
         "energy": s.energy,
         "chunks_generated": s.chunks_generated,
         "frames_rendered": s.frames_rendered,
+        "recording": s.recording.as_ref().map(|r| serde_json::json!({
+            "frames_copied": r.frames.copied_frames(),
+            "frames_painted": r.frames.painted,
+            "frames_skipped": r.frames.skipped,
+            "size_px": r.frames.size_px(),
+        })),
+        "view_px": s.view_px,
         "last_generator_ms": s.last_generator_ms,
         "fps": s.fps(),
         "frame_ms_p95": s.frame_ms_p95(),

@@ -687,8 +687,17 @@ impl eframe::App for App {
             );
             if self.off.avatar {
             } else if let Some(scene) = self.scene.as_mut() {
-                match scene.render(&rs, &rotations, w, h) {
-                    Ok(picture) => {
+                let drawn = {
+                    let mut s = self.shared.borrow_mut();
+                    let capture = s.recording.as_mut().map(|r| &mut r.frames);
+                    let drawn = scene.render(&rs, &rotations, w, h, capture);
+                    if let Ok((_, size_px)) = &drawn {
+                        s.view_px = Some(*size_px);
+                    }
+                    drawn
+                };
+                match drawn {
+                    Ok((picture, _)) => {
                         ui.painter().add(picture.paint(rect));
                     }
                     Err(e) => self.shared.borrow_mut().error = Some(e),

@@ -16,7 +16,8 @@
 //! - `gen_client`: the page's side: posts audio and requests, applies the replies;
 //! - `protocol`: the messages between the two;
 //! - `audio`, `mic`: Web Audio decoding, playback, the microphone's AudioWorklet;
-//! - `recorder`: the Record button's MediaRecorder;
+//! - `recorder`, `frame_capture`: the Record button's MediaRecorder and the avatar view's
+//!   frames it encodes;
 //! - `actions`: what the panel and the automation API can ask for;
 //! - `state`: the page's shared state;
 //! - `clock`: time and yielding on either thread.
@@ -34,6 +35,18 @@ macro_rules! page_modules {
 }
 
 page_modules!(
-    actions, api, app, audio, clock, gen_client, gen_worker, mic, protocol, recorder, scene, state,
+    actions,
+    api,
+    app,
+    audio,
+    clock,
+    frame_capture,
+    gen_client,
+    gen_worker,
+    mic,
+    protocol,
+    recorder,
+    scene,
+    state,
     view_blit,
 );

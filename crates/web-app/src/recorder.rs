@@ -1,9 +1,10 @@
-//! Recording a take: the canvas and the take's audio into a WebM (MediaRecorder, VP9 or VP8
-//! video and Opus audio, whichever the browser has).
+//! Recording a take: the avatar view and the take's audio into a WebM (MediaRecorder, VP8 or
+//! VP9 video and Opus audio, whichever the browser has).
 //!
-//! The video is the canvas's own stream (a frame whenever the page draws one). The audio is a
-//! tap in the page's audio graph (a `MediaStreamAudioDestinationNode`) that the file player and
-//! the microphone connect to while a recording runs; what plays stays as it is.
+//! The video is the stream of a 2D canvas that [`FrameCapture`] paints with the avatar view's
+//! frames as the page draws them (see there why not the page canvas's own stream). The audio
+//! is a tap in the page's audio graph (a `MediaStreamAudioDestinationNode`) that the file
+//! player and the microphone connect to while a recording runs; what plays stays as it is.
 
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -13,6 +14,7 @@ use wasm_bindgen::JsCast;
 
 use crate::audio::js_message;
 use crate::clock::now_ms;
+use crate::frame_capture::FrameCapture;
 
 /// Containers and codecs, preferred first: VP8, the lighter encoder, before VP9.
 const MIME_TYPES: [&str; 3] = [
@@ -33,6 +35,8 @@ pub struct Recording {
     started_ms: f64,
     /// The download's name, without extension (the audio's and the seed).
     pub name: String,
+    /// Where the video's frames come from.
+    pub frames: FrameCapture,
     _on_data: Closure<dyn FnMut(web_sys::BlobEvent)>,
 }
 
@@ -44,9 +48,9 @@ pub struct Recorded {
 }
 
 impl Recording {
-    /// Starts recording `canvas` and the tap of `ctx`.
+    /// Starts recording the avatar view, whose frames are `view_px` now, and the tap of `ctx`.
     pub fn start(
-        canvas: &web_sys::HtmlCanvasElement,
+        view_px: (u32, u32),
         ctx: &web_sys::AudioContext,
         name: String,
     ) -> Result<Self, String> {
@@ -55,9 +59,11 @@ impl Recording {
             .find(|m| web_sys::MediaRecorder::is_type_supported(m))
             .ok_or("this browser cannot record WebM (MediaRecorder)")?;
         let fail = |what: &str, e: JsValue| format!("recording: {what}: {}", js_message(&e));
-        let video = canvas
+        let frames = FrameCapture::new(view_px)?;
+        let video = frames
+            .canvas
             .capture_stream()
-            .map_err(|e| fail("capturing the canvas", e))?;
+            .map_err(|e| fail("capturing the frames", e))?;
         let tap = ctx
             .create_media_stream_destination()
             .map_err(|e| fail("the audio tap", e))?;
@@ -96,6 +102,7 @@ impl Recording {
             chunks,
             started_ms: now_ms(),
             name,
+            frames,
             _on_data: on_data,
         })
     }

@@ -17,6 +17,8 @@ use avatar::{Avatar, Retarget};
 use crate::view_blit::Picture;
 use avatar::fallback::FallbackRenderer;
 
+use crate::frame_capture::FrameCapture;
+
 /// How the avatar is skinned and drawn.
 enum Draw {
     /// The avatar crate's compute skinning + MSAA renderer (WebGPU); boxed, both being large.
@@ -33,6 +35,7 @@ const MAX_SIDE_PX: u32 = 2048;
 /// The offscreen colour target of one size, bound for the paint callback.
 struct Target {
     size_px: (u32, u32),
+    texture: wgpu::Texture,
     view: wgpu::TextureView,
     picture: Picture,
 }
@@ -98,15 +101,17 @@ impl Scene {
         self.file.clone()
     }
 
-    /// Skins and draws the avatar in `rotations` at `width_px` x `height_px` and returns the
-    /// picture for the paint callback (valid until the next call).
+    /// Skins and draws the avatar in `rotations` at `width_px` x `height_px` (clamped to the
+    /// device's limit) and returns the picture for the paint callback (valid until the next
+    /// call) with the size it was drawn at; a recording's `capture` gets a copy of the frame.
     pub fn render(
         &mut self,
         state: &egui_wgpu::RenderState,
         rotations: &JointRotations,
         width_px: u32,
         height_px: u32,
-    ) -> Result<Picture, String> {
+        mut capture: Option<&mut FrameCapture>,
+    ) -> Result<(Picture, (u32, u32)), String> {
         let (w, h) = (
             width_px.clamp(1, MAX_SIDE_PX),
             height_px.clamp(1, MAX_SIDE_PX),
@@ -152,8 +157,14 @@ impl Scene {
                 &view,
             ),
         }
+        if let Some(capture) = capture.as_deref_mut() {
+            capture.copy(device, &mut encoder, &target.texture, (w, h));
+        }
         state.queue.submit([encoder.finish()]);
-        Ok(target.picture.clone())
+        if let Some(capture) = capture {
+            capture.submitted();
+        }
+        Ok((target.picture.clone(), (w, h)))
     }
 
     fn make_target(state: &egui_wgpu::RenderState, w: u32, h: u32) -> Result<Target, String> {
@@ -168,7 +179,10 @@ impl Scene {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            // COPY_SRC: a recording copies the frames out (`FrameCapture`).
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
@@ -180,6 +194,7 @@ impl Scene {
         .ok_or("the view's blit pipeline is not installed")?;
         Ok(Target {
             size_px: (w, h),
+            texture,
             view,
             picture,
         })

@@ -153,6 +153,8 @@ pub struct State {
     pub render_scale: f32,
     /// Where the avatar view is on the canvas: x, y, width, height in CSS pixels.
     pub view_rect: [f32; 4],
+    /// The avatar view's texture as last drawn (pixels: the view at the render scale).
+    pub view_px: Option<(u32, u32)>,
     /// Skinning in a compute shader (WebGPU) rather than on the CPU (WebGL2, `?skinning=cpu`).
     pub gpu_skinning: bool,
     /// The avatar file on screen, for the animated glTF export.
@@ -221,6 +223,7 @@ impl State {
             adapter: String::new(),
             render_scale: 1.0,
             view_rect: [0.0; 4],
+            view_px: None,
             gpu_skinning: false,
             msaa_samples: avatar::gpu::MSAA_SAMPLES,
             avatar_file: None,
