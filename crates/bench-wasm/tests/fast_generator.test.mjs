@@ -14,11 +14,12 @@ import { fileURLToPath } from 'node:url';
 /// Largest allowed difference from the reference, in normalised units, per element.
 const REFERENCE_TOLERANCE = 1e-5;
 /// The same over a 70-chunk chain, where each chunk's seed poses are the previous output: the
-/// chain carries the last-bit differences of two f32 summation orders on, and how far depends
-/// on the inputs, natively too (`gesticulate bench precision`: on 8 random 70-chunk chains the
-/// native fast path is 5.5e-6 to 1.9e-5 from the reference, and the reference moves up to
-/// 1.1e-5 from itself when one input value changes by one ulp; this chain gives 4.5e-6
-/// natively and 1.5e-5 here). Single chunks stay within 1e-5.
+/// chain carries last-bit differences on (two f32 summation orders, and in wasm the
+/// reference's `exp` and `tanh` from Rust's own maths library), and how far depends on the
+/// inputs, natively too (`gesticulate bench precision`: on 8 random 70-chunk chains the native
+/// fast path is 5.5e-6 to 1.9e-5 from the reference, and the reference moves up to 1.1e-5 from
+/// itself when one input value changes by one ulp; this chain gives 4.5e-6 natively and 1.5e-5
+/// here). Single chunks stay within 1e-5.
 const SEQUENCE_TOLERANCE = 3e-5;
 
 const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..', '..');
