@@ -14,8 +14,9 @@ use std::sync::Arc;
 
 use wasm_bindgen::{Clamped, JsCast};
 
-/// Read-back buffers in flight: one being mapped while the next frame is copied.
-const SLOTS: usize = 2;
+/// Read-back buffers in flight: on a software adapter a map takes longer than a frame, and
+/// with two buffers about a third of the frames found both busy; with three, none did.
+const SLOTS: usize = 3;
 
 /// A read-back buffer's state (an atomic: wgpu wants the map callback `Send`).
 #[derive(Debug, Clone, Copy, PartialEq)]
