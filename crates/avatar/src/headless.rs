@@ -5,10 +5,10 @@
 use std::path::Path;
 
 use crate::camera::View;
-use crate::fallback::FallbackRenderer;
-use crate::gpu::{AvatarRenderer, RenderError};
+use crate::gpu::RenderError;
 use crate::model::Avatar;
 use crate::pose::JointRotations;
+use crate::renderer::Renderer;
 use crate::retarget::Retarget;
 
 /// The offscreen colour format (sRGB, so the shader's linear colours are encoded for PNG).
@@ -192,6 +192,23 @@ fn arm_vertices(avatar: &Avatar, retarget: &Retarget) -> Vec<bool> {
         .collect()
 }
 
+/// Bytes per row of a texture copy of `width_px` RGBA8 pixels, padded to wgpu's alignment.
+pub fn padded_row_bytes(width_px: u32) -> u32 {
+    (width_px * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
+/// The RGBA8 pixels of a `size_px` picture copied out with rows `padded_row` bytes apart,
+/// rows packed.
+pub fn unpad_rows(bytes: &[u8], (width_px, height_px): (u32, u32), padded_row: u32) -> Vec<u8> {
+    let row = (width_px * 4) as usize;
+    let mut rgba8 = Vec::with_capacity(row * height_px as usize);
+    for y in 0..height_px as usize {
+        let start = y * padded_row as usize;
+        rgba8.extend_from_slice(&bytes[start..start + row]);
+    }
+    rgba8
+}
+
 /// An offscreen colour texture of [`FORMAT`] and the buffer its pixels are read back through.
 pub struct OffscreenTarget {
     width: u32,
@@ -218,8 +235,7 @@ impl OffscreenTarget {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
-        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded_row = padded_row_bytes(width);
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("offscreen readback"),
             size: u64::from(padded_row) * u64::from(height),
@@ -281,12 +297,7 @@ impl OffscreenTarget {
         );
         queue.submit([encoder.finish()]);
         let bytes = gpu_device::read_bytes(device, &self.readback)?;
-        let row = (self.width * 4) as usize;
-        let mut rgba8 = Vec::with_capacity(row * self.height as usize);
-        for y in 0..self.height as usize {
-            let start = y * self.padded_row as usize;
-            rgba8.extend_from_slice(&bytes[start..start + row]);
-        }
+        let rgba8 = unpad_rows(&bytes, (self.width, self.height), self.padded_row);
         Ok(Image {
             width: self.width,
             height: self.height,
@@ -295,19 +306,11 @@ impl OffscreenTarget {
     }
 }
 
-/// Which renderer draws an [`OffscreenAvatar`].
-pub enum OffscreenRenderer {
-    /// The WebGPU renderer (compute skinning, textures, MSAA).
-    Gpu(Box<AvatarRenderer>),
-    /// The WebGL2 fallback (CPU skinning, base colours).
-    Fallback(Box<FallbackRenderer>),
-}
-
 /// An avatar ready to render offscreen: renderer, retargeting and a colour target.
 pub struct OffscreenAvatar {
     pub avatar: Avatar,
     pub retarget: Retarget,
-    pub renderer: OffscreenRenderer,
+    pub renderer: Renderer,
     pub view: View,
     target: OffscreenTarget,
 }
@@ -332,7 +335,7 @@ impl OffscreenAvatar {
         )
     }
 
-    /// As [`Self::new`], drawn with `samples` per pixel (see [`AvatarRenderer::with_samples`]).
+    /// As [`Self::new`], drawn with `samples` per pixel (see [`crate::gpu::AvatarRenderer::with_samples`]).
     pub fn with_samples(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -341,17 +344,11 @@ impl OffscreenAvatar {
         size: (u32, u32),
         samples: u32,
     ) -> Result<Self, RenderError> {
-        let renderer = AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)?;
-        Ok(Self::framed(
-            device,
-            avatar,
-            retarget,
-            size,
-            OffscreenRenderer::Gpu(Box::new(renderer)),
-        ))
+        let renderer = Renderer::gpu(device, queue, &avatar, FORMAT, samples)?;
+        Ok(Self::framed(device, avatar, retarget, size, renderer))
     }
 
-    /// As [`Self::new`], drawn by the WebGL2 fallback ([`FallbackRenderer`]), as the page
+    /// As [`Self::new`], drawn by the WebGL2 fallback ([`crate::fallback::FallbackRenderer`]), as the page
     /// draws where there are no compute shaders.
     pub fn fallback(
         device: &wgpu::Device,
@@ -359,14 +356,8 @@ impl OffscreenAvatar {
         retarget: Retarget,
         size: (u32, u32),
     ) -> Result<Self, RenderError> {
-        let renderer = FallbackRenderer::new(device, &avatar, FORMAT)?;
-        Ok(Self::framed(
-            device,
-            avatar,
-            retarget,
-            size,
-            OffscreenRenderer::Fallback(Box::new(renderer)),
-        ))
+        let renderer = Renderer::fallback(device, &avatar, FORMAT)?;
+        Ok(Self::framed(device, avatar, retarget, size, renderer))
     }
 
     fn framed(
@@ -374,7 +365,7 @@ impl OffscreenAvatar {
         avatar: Avatar,
         retarget: Retarget,
         size: (u32, u32),
-        renderer: OffscreenRenderer,
+        renderer: Renderer,
     ) -> Self {
         let target = OffscreenTarget::new(device, size);
         let view = rest_view(&avatar, &retarget, target.aspect());
@@ -400,23 +391,16 @@ impl OffscreenAvatar {
         let view = self.target.view();
         let size = self.target.size();
         let mut encoder = device.create_command_encoder(&Default::default());
-        match &mut self.renderer {
-            OffscreenRenderer::Gpu(renderer) => {
-                renderer.set_palette(queue, &palette)?;
-                renderer.set_view(queue, &self.view, self.target.aspect());
-                renderer.encode(device, &mut encoder, &view, size.0, size.1);
-            }
-            OffscreenRenderer::Fallback(renderer) => renderer.encode(
-                device,
-                queue,
-                &mut encoder,
-                &view,
-                size,
-                &self.avatar,
-                &palette,
-                &self.view,
-            ),
-        }
+        self.renderer.encode(
+            device,
+            queue,
+            &mut encoder,
+            &view,
+            size,
+            &self.avatar,
+            &palette,
+            &self.view,
+        )?;
         self.target.read(device, queue, encoder)
     }
 }

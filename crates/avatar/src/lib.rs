@@ -9,7 +9,7 @@
 //! - [`skin_cpu`] / [`gpu`]: linear blend skinning on the CPU (reference) and with wgpu, and
 //!   [`gpu::AvatarRenderer`], which skins and draws with wgpu;
 //! - [`fallback`]: the renderer for devices without compute shaders (WebGL2): CPU skinning,
-//!   base colours;
+//!   base colours; [`renderer`]: either of the two behind one call;
 //! - [`export`]: a take as an animated glTF binary (the avatar's file plus a clip);
 //! - [`camera`]: framing and lights; [`headless`]: offscreen frames, PNG, contact sheets, and
 //!   [`headless::rest_view`], the framing of the rest pose with room for gestures.
@@ -26,6 +26,7 @@ pub mod load;
 pub mod mannequin;
 pub mod model;
 pub mod pose;
+pub mod renderer;
 pub mod retarget;
 pub mod skin_cpu;
 

@@ -15,7 +15,7 @@ use crate::resources::{
     encoder, fixed_subgroup_size, pose_buffers, record_pass, storage, weight_texture, InputBuffers,
 };
 use crate::stages::{self, Stage};
-use crate::{sequence, shaders, DISPATCHES_PER_BATCH};
+use crate::{recurrent, sequence, shaders, DISPATCHES_PER_BATCH};
 
 /// The generator on the GPU.
 pub struct GpuGenerator {
@@ -121,7 +121,7 @@ impl GpuGenerator {
         };
         let stages = build.stages(a, stages::table(a, &buffers));
         let seed_pipeline = build.pipeline("gru_seed", &shaders::seed(), WeightFormat::F32);
-        let subgroup_size = stages::recurrent_subgroups(h, device_subgroups);
+        let subgroup_size = recurrent::subgroup_width(h, device_subgroups);
         debug_assert_eq!(stages.len() as u32, DISPATCHES_PER_BATCH);
         Ok(Self {
             device: device.clone(),

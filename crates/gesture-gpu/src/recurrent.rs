@@ -79,11 +79,17 @@ pub fn workgroup_size(hidden: usize, subgroup_size: Option<usize>) -> usize {
     hidden / units_per_invocation(hidden, subgroup_size)
 }
 
+/// The subgroup width the kernel for `hidden` uses on a device whose subgroups are always
+/// `device_subgroups` wide: `None` (the portable kernel) where its shape does not fit them.
+pub fn subgroup_width(hidden: usize, device_subgroups: Option<usize>) -> Option<usize> {
+    device_subgroups.filter(|&n| supports_subgroup_size(hidden, n))
+}
+
 /// The recurrence kernel's WGSL (without the prelude) for hidden width `hidden` (a multiple of
 /// 4, at most 256).
 pub fn source(hidden: usize, subgroup_size: Option<usize>) -> String {
     let q = hidden / 4;
-    let subgroup_size = subgroup_size.filter(|&n| supports_subgroup_size(hidden, n));
+    let subgroup_size = subgroup_width(hidden, subgroup_size);
     let units = units_per_invocation(hidden, subgroup_size);
     let quads = units / 4;
     let inv = workgroup_size(hidden, subgroup_size);

@@ -7,7 +7,7 @@ use gesture_model::manifest::Architecture;
 use crate::codegen::Form;
 use crate::layout::{self, WeightFormat};
 use crate::resources::bind_group;
-use crate::{input, output, project, recurrent, shaders};
+use crate::{input, output, project, shaders};
 
 /// Which generated kernel a stage runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -250,10 +250,4 @@ impl Build<'_> {
             })
             .collect()
     }
-}
-
-/// The recurrence's subgroup width for hidden width `hidden` on a device with fixed subgroups
-/// of `device_subgroups` lanes: `None` where the kernel's shape does not fit them.
-pub(crate) fn recurrent_subgroups(hidden: usize, device_subgroups: Option<usize>) -> Option<usize> {
-    device_subgroups.filter(|&n| recurrent::supports_subgroup_size(hidden, n))
 }

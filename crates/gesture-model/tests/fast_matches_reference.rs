@@ -30,20 +30,11 @@ fn models() -> Vec<(&'static str, Model)> {
     ]
 }
 
-/// The backends to check: always the portable one, plus the SIMD one this machine has.
-fn backends() -> Vec<Backend> {
-    let mut out = vec![Backend::Portable];
-    if Backend::best() != Backend::Portable {
-        out.push(Backend::best());
-    }
-    out
-}
-
 #[test]
 fn fast_matches_reference_on_random_batches() {
     for (name, model) in models() {
         let mut reference = CpuGenerator::new(model.weights.clone());
-        for backend in backends() {
+        for backend in Backend::available() {
             for batch in [1, 3, 16] {
                 let inputs =
                     random_chunk_inputs(&model.manifest.architecture, batch, 10 * batch as u64);
@@ -75,7 +66,7 @@ fn every_backend_gives_the_same_bits() {
     // motion on every machine and in the page.
     let model = Model::bundled().expect("bundled model loads");
     let inputs = random_chunk_inputs(&model.manifest.architecture, 5, 77);
-    let outputs: Vec<Vec<Vec<f32>>> = backends()
+    let outputs: Vec<Vec<Vec<f32>>> = Backend::available()
         .into_iter()
         .map(|backend| {
             FastGenerator::with_backend(&model.weights, 5, backend)
@@ -111,7 +102,7 @@ fn fast_matches_reference_on_the_golden_inputs() {
         let want = CpuGenerator::new(model.weights.clone())
             .generate(&golden.inputs)
             .expect("golden inputs are valid");
-        for backend in backends() {
+        for backend in Backend::available() {
             let mut fast =
                 FastGenerator::with_backend(&model.weights, golden.inputs.len(), backend)
                     .expect("backend available");
@@ -146,7 +137,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
     let want = CpuGenerator::new(model.weights.clone())
         .generate_sequence(&first_seed, &chunks, a.seed_frames)
         .expect("valid sequence");
-    for backend in backends() {
+    for backend in Backend::available() {
         let mut fast =
             FastGenerator::with_backend(&model.weights, 1, backend).expect("backend available");
         let got = fast

@@ -111,8 +111,7 @@ impl FrameCapture {
         self.paint_arrived();
         self.copied = None;
         let (w, h) = (size_px.0.max(1), size_px.1.max(1));
-        let padded_row =
-            (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded_row = avatar::headless::padded_row_bytes(w);
         let buffer = || {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("recording frame"),
@@ -206,15 +205,10 @@ impl FrameCapture {
         for i in ready {
             let slot = &self.slots[i];
             let (w, h) = slot.size_px;
-            let row = (w * 4) as usize;
-            let rgba: Option<Vec<u8>> = slot.buffer.slice(..).get_mapped_range().ok().map(|view| {
-                let mut rgba = Vec::with_capacity(row * h as usize);
-                for y in 0..h as usize {
-                    let start = y * slot.padded_row as usize;
-                    rgba.extend_from_slice(&view[start..start + row]);
-                }
-                rgba
-            });
+            let rgba: Option<Vec<u8>> =
+                slot.buffer.slice(..).get_mapped_range().ok().map(|view| {
+                    avatar::headless::unpad_rows(&view, slot.size_px, slot.padded_row)
+                });
             slot.buffer.unmap();
             slot.state.set(SlotState::Free);
             match rgba.map(|rgba| self.paint((w, h), &rgba)) {

@@ -10,22 +10,12 @@
 use std::rc::Rc;
 
 use avatar::camera::View;
-use avatar::gpu::AvatarRenderer;
 use avatar::pose::JointRotations;
+use avatar::renderer::Renderer;
 use avatar::{Avatar, Retarget};
 
-use crate::view_blit::Picture;
-use avatar::fallback::FallbackRenderer;
-
 use crate::frame_capture::FrameCapture;
-
-/// How the avatar is skinned and drawn.
-enum Draw {
-    /// The avatar crate's compute skinning + MSAA renderer (WebGPU); boxed, both being large.
-    Gpu(Box<AvatarRenderer>),
-    /// CPU skinning and a plain pipeline (WebGL2).
-    Cpu(Box<FallbackRenderer>),
-}
+use crate::view_blit::Picture;
 
 /// Colour format of the offscreen target.
 const FORMAT: wgpu::TextureFormat = avatar::headless::FORMAT;
@@ -51,7 +41,7 @@ pub struct AvatarFile {
 /// One loaded avatar: geometry on the GPU, its retargeting and framing.
 pub struct Scene {
     file: Rc<AvatarFile>,
-    renderer: Draw,
+    renderer: Renderer,
     /// Camera for the current aspect ratio (recomputed when the aspect changes).
     view: Option<(f32, View)>,
     target: Option<Target>,
@@ -74,16 +64,11 @@ impl Scene {
         let retarget = Retarget::new(&avatar, None)
             .map_err(|e| format!("{name}: cannot retarget the gesture skeleton: {e}"))?;
         let renderer = if compute {
-            Draw::Gpu(Box::new(
-                AvatarRenderer::with_samples(device, queue, &avatar, FORMAT, samples)
-                    .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
-            ))
+            Renderer::gpu(device, queue, &avatar, FORMAT, samples)
         } else {
-            Draw::Cpu(Box::new(
-                FallbackRenderer::new(device, &avatar, FORMAT)
-                    .map_err(|e| format!("{name}: cannot draw it: {e}"))?,
-            ))
-        };
+            Renderer::fallback(device, &avatar, FORMAT)
+        }
+        .map_err(|e| format!("{name}: cannot draw it: {e}"))?;
         Ok(Self {
             file: Rc::new(AvatarFile {
                 bytes: glb.to_vec(),
@@ -138,15 +123,8 @@ impl Scene {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("avatar frame"),
         });
-        match &mut self.renderer {
-            Draw::Gpu(renderer) => {
-                renderer
-                    .set_palette(&state.queue, &palette)
-                    .map_err(|e| e.to_string())?;
-                renderer.set_view(&state.queue, &view, aspect);
-                renderer.encode(device, &mut encoder, &target.view, w, h);
-            }
-            Draw::Cpu(renderer) => renderer.encode(
+        self.renderer
+            .encode(
                 device,
                 &state.queue,
                 &mut encoder,
@@ -155,8 +133,8 @@ impl Scene {
                 &self.file.avatar,
                 &palette,
                 &view,
-            ),
-        }
+            )
+            .map_err(|e| e.to_string())?;
         if let Some(capture) = capture.as_deref_mut() {
             capture.copy(device, &mut encoder, &target.texture, (w, h));
         }

@@ -53,13 +53,9 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
     let model = super::synth::load_model(args.model.as_deref())?;
     let a = model.manifest.architecture;
     let mut reference = CpuGenerator::new(model.weights.clone());
-    let mut backends = vec![Backend::Portable];
-    if Backend::best() != Backend::Portable {
-        backends.push(Backend::best());
-    }
-    let mut fast: Vec<(Backend, FastGenerator)> = backends
-        .iter()
-        .map(|&b| FastGenerator::with_backend(&model.weights, 1, b).map(|g| (b, g)))
+    let mut fast: Vec<(Backend, FastGenerator)> = Backend::available()
+        .into_iter()
+        .map(|b| FastGenerator::with_backend(&model.weights, 1, b).map(|g| (b, g)))
         .collect::<Result<_, _>>()
         .context("building the fast CPU generator")?;
     let mut rows = Vec::with_capacity(args.sequences);

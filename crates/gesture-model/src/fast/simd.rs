@@ -361,6 +361,14 @@ impl Backend {
         Backend::Portable
     }
 
+    /// Every backend this CPU and build can run, the portable one first.
+    pub fn available() -> Vec<Self> {
+        [Backend::Portable, Backend::Avx2, Backend::Wasm128]
+            .into_iter()
+            .filter(|b| b.is_available())
+            .collect()
+    }
+
     /// Whether this CPU and build can run the backend.
     pub fn is_available(self) -> bool {
         match self {
