@@ -11,6 +11,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use gesture_model::fast::simd::Backend;
+use gesture_model::generator::max_abs_difference;
 use gesture_model::noise::random_sequence;
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator};
 
@@ -42,10 +43,6 @@ struct Row {
     one_ulp: f32,
 }
 
-fn max_abs(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
-    gesture_model::generator::max_abs_difference(a, b)
-}
-
 pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
     if args.sequences == 0 || args.chunks == 0 {
         bail!("--sequences and --chunks must be at least 1");
@@ -71,11 +68,11 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         let mut row = Row {
             salt,
             fast: Vec::new(),
-            one_ulp: max_abs(&moved, &want),
+            one_ulp: max_abs_difference(&moved, &want),
         };
         for (backend, generator) in &mut fast {
             let got = generator.generate_sequence(&first_seed, &chunks, a.seed_frames)?;
-            row.fast.push((*backend, max_abs(&got, &want)));
+            row.fast.push((*backend, max_abs_difference(&got, &want)));
         }
         if !args.json {
             let fast_text: Vec<String> = row
