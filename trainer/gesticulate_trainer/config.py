@@ -109,6 +109,10 @@ class TrainConfig:
     # (the authors' code).
     gp_alpha: str = "sample"
     lambda_continuity: float = 1.0
+    # Weight of the speed-distribution loss on the generator (losses.speed_distribution_loss:
+    # how the fakes' effector speeds are distributed against the reals', in voiced speech and
+    # elsewhere); 0 leaves it out, as the paper does.
+    lambda_speed: float = 0.0
     # The generator's mode when it makes the fakes the critic judges and the generator step's
     # fakes: "eval" (dropout off: the distribution the exported model samples) or "train"
     # (dropout on, as in the authors' code; the critic then never sees the shipped model).
@@ -268,6 +272,8 @@ def _check(config: Config) -> None:
         problems.append("train.first_chunk_fraction must be within [0, 1]")
     if not 0 <= t.self_seed_fraction <= 1:
         problems.append("train.self_seed_fraction must be within [0, 1]")
+    if not t.lambda_speed >= 0:  # also rejects NaN
+        problems.append("train.lambda_speed must be 0 (off) or positive")
     if not 0 < e.kde_grid_min < e.kde_grid_max:
         problems.append("eval.kde_grid_min must be positive and below eval.kde_grid_max")
     for key in ("train.lr_generator", "train.lr_critic"):

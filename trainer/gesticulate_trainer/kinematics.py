@@ -1,15 +1,19 @@
-"""Forward kinematics: joint positions from local rotations, for evaluation and plots.
+"""Forward kinematics: joint positions from local rotations, for evaluation, plots and losses.
 
 A joint's world rotation is its parent's world rotation times its local rotation; its position
 is the parent's position plus the parent's world rotation applied to the joint's rest offset.
 End sites (head top, middle finger tips) are positioned the same way from their joint.
+
+The model skeleton's points are computed in torch (`model_points_torch`), so a training loss can
+take gradients through them; `model_points_cm` runs the same code in float64 for numpy callers.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 
-from gesticulate_trainer import rotations, skeleton
+from gesticulate_trainer import skeleton
 from gesticulate_trainer.bvh import Bvh
 
 # Points returned by `model_points_cm`: the 13 skeleton joints, then the three end sites.
@@ -49,21 +53,51 @@ def forward_kinematics(
     return pos, world
 
 
-def model_points_cm(rotvecs: np.ndarray) -> np.ndarray:
-    """Positions (frames, 16, 3) of MODEL_POINT_NAMES for (frames, 12, 3) or (frames, 36) motion.
+def rotvec_to_matrix_torch(rotvec: torch.Tensor) -> torch.Tensor:
+    """Matrices (..., 3, 3) of rotation vectors (..., 3) by Rodrigues' formula, with Taylor
+    expansions near zero so that gradients stay finite at the rest pose."""
+    angle_sq = (rotvec * rotvec).sum(dim=-1, keepdim=True)[..., None]
+    small = angle_sq < 1e-8
+    safe_sq = torch.where(small, torch.ones_like(angle_sq), angle_sq)
+    angle = safe_sq.sqrt()
+    sin_over = torch.where(small, 1.0 - angle_sq / 6.0, torch.sin(angle) / angle)
+    cos_term = torch.where(small, 0.5 - angle_sq / 24.0, (1.0 - torch.cos(angle)) / safe_sq)
+    x, y, z = rotvec.unbind(dim=-1)
+    zero = torch.zeros_like(x)
+    skew = torch.stack([zero, -z, y, z, zero, -x, -y, x, zero], dim=-1)
+    skew = skew.reshape(*rotvec.shape[:-1], 3, 3)
+    eye = torch.eye(3, dtype=rotvec.dtype, device=rotvec.device)
+    return eye + sin_over * skew + cos_term * (skew @ skew)
 
-    The root (Hips) stays at its rest position with no rotation.
-    """
-    rotvecs = np.asarray(rotvecs, dtype=np.float64).reshape(len(rotvecs), skeleton.JOINT_COUNT, 3)
-    local = np.tile(np.eye(3), (len(rotvecs), len(skeleton.SKELETON), 1, 1))
-    local[:, 1:] = rotations.rotvec_to_matrix(rotvecs)
-    pos, world = forward_kinematics(skeleton.parents(), skeleton.offsets_cm(), local)
-    ends = []
+
+def model_points_torch(rotvecs: torch.Tensor) -> torch.Tensor:
+    """Positions (..., 16, 3) in cm of MODEL_POINT_NAMES for (..., 12, 3) or (..., 36) motion
+    (rotation vectors of the model joints); differentiable. The root (Hips) stays at its rest
+    position with no rotation."""
+    lead = rotvecs.shape[:-2] if rotvecs.shape[-1] == 3 else rotvecs.shape[:-1]
+    local = rotvec_to_matrix_torch(rotvecs.reshape(*lead, skeleton.JOINT_COUNT, 3))
+    offsets = torch.as_tensor(skeleton.offsets_cm(), dtype=rotvecs.dtype, device=rotvecs.device)
+    pos: list[torch.Tensor] = [offsets[0].expand(*lead, 3)]
+    world: list[torch.Tensor] = [torch.eye(3, dtype=rotvecs.dtype, device=rotvecs.device)]
+    for j, joint in enumerate(skeleton.SKELETON[1:], start=1):
+        parent_world = world[joint.parent]
+        pos.append(pos[joint.parent] + (parent_world @ offsets[j, :, None])[..., 0])
+        world.append(parent_world @ local[..., j - 1, :, :])
     for name in ("Head", "LeftHand", "RightHand"):
         i = skeleton.SKELETON_INDEX[name]
-        end = np.asarray(skeleton.SKELETON[i].end_cm)
-        ends.append(pos[:, i] + world[:, i] @ end)
-    return np.concatenate([pos, np.stack(ends, axis=1)], axis=1)
+        end = torch.as_tensor(
+            skeleton.SKELETON[i].end_cm, dtype=rotvecs.dtype, device=rotvecs.device
+        )
+        pos.append(pos[i] + (world[i] @ end[:, None])[..., 0])
+    return torch.stack(pos, dim=-2)
+
+
+def model_points_cm(rotvecs: np.ndarray) -> np.ndarray:
+    """Positions (frames, 16, 3) of MODEL_POINT_NAMES for (frames, 12, 3) or (frames, 36) motion
+    (`model_points_torch` in float64). The root (Hips) stays at its rest position."""
+    v = np.asarray(rotvecs, dtype=np.float64).reshape(len(rotvecs), skeleton.JOINT_COUNT, 3)
+    with torch.no_grad():
+        return model_points_torch(torch.from_numpy(v)).numpy()
 
 
 def model_bones() -> list[tuple[int, int]]:

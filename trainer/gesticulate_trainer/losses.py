@@ -8,6 +8,14 @@ generator's adversarial loss is -E[D(fake)].
 The continuity loss follows the authors' code: smooth L1 (Huber, delta 1) between the first
 `seed_frames` generated frames and the seed, summed over frames and dimensions and averaged
 over the batch, so it is on the scale of one chunk rather than one number.
+
+The speed-distribution loss (not in the paper; `train.lambda_speed`, 0 by default) is a 1-D
+Wasserstein distance between the fake and the real windows' per-frame effector speeds (the
+evaluation's measure: the fastest of the hand tips and the head top), on a log scale and within
+each group of frames (voiced speech, the rest). The fakes and the reals of a batch share their
+audio, so each group holds as many frames of both; sorting each side pairs them quantile by
+quantile. It tells the generator how often the corpus holds still, which a critic of short
+windows barely sees.
 """
 
 from __future__ import annotations
@@ -101,6 +109,31 @@ def continuity_loss(
         return per_sample.mean()
     weights = mask.to(per_sample.dtype)
     return (per_sample * weights).sum() / weights.sum().clamp(min=1.0)
+
+
+def effector_speed_cm_s(points_cm: torch.Tensor, fps: float) -> torch.Tensor:
+    """(B, frames - 1) speed of the fastest of the given points (B, frames, P, 3), frame k's
+    from frame k-1 to k; differentiable (a tiny floor under the norm keeps holds' gradients
+    finite)."""
+    step = points_cm[:, 1:] - points_cm[:, :-1]
+    distance = ((step * step).sum(dim=-1) + 1e-6).sqrt()
+    return distance.amax(dim=-1) * fps
+
+
+def speed_distribution_loss(
+    fake_speed: torch.Tensor, real_speed: torch.Tensor, groups: torch.Tensor
+) -> torch.Tensor:
+    """Mean over `groups`' distinct values of the 1-D Wasserstein-1 distance between
+    log(1 + speed) of fake and real frames in that group. All three are (B, frames); fake and
+    real frames of a group are pooled over the batch and compared sorted."""
+    fake_log, real_log = torch.log1p(fake_speed), torch.log1p(real_speed)
+    distances = []
+    for value in torch.unique(groups):
+        mask = groups == value
+        fake_sorted = torch.sort(fake_log[mask]).values
+        real_sorted = torch.sort(real_log[mask]).values
+        distances.append((fake_sorted - real_sorted).abs().mean())
+    return torch.stack(distances).mean()
 
 
 def generator_adversarial_loss(fake_scores: torch.Tensor) -> torch.Tensor:

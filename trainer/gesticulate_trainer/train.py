@@ -47,12 +47,13 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from gesticulate_trainer import losses, scaling
+from gesticulate_trainer import kinematics, losses, scaling
 from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
 from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
 from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.model import Critic, Generator, parameter_count
+from gesticulate_trainer.skeleton import FPS
 
 
 class TrainError(ValueError):
@@ -131,6 +132,39 @@ class WindowSampler:
         )[part]
         index = torch.from_numpy(starts[:, None] + np.arange(self.chunk_frames)[None, :])
         return self.audio[index], self.motion[index], torch.from_numpy(first[part])
+
+
+class SpeedFrames:
+    """What the speed-distribution loss needs of the dataset: normalised motion back to
+    rotation vectors, and which frames are voiced (`voiced_fraction` >= 0.5, as the evaluation
+    counts them; every frame is one group when the features leave voicing out)."""
+
+    TIPS = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP, kinematics.HEAD_TOP)
+
+    def __init__(self, stats: Stats, features: list[str]) -> None:
+        self.mean = torch.from_numpy(stats.motion_mean.astype(np.float32))
+        self.std = torch.from_numpy(stats.motion_std.astype(np.float32))
+        self.voiced_col = features.index("voiced_fraction") if "voiced_fraction" in features else -1
+        if self.voiced_col >= 0:
+            self.voiced_mean = float(stats.audio_mean[self.voiced_col])
+            self.voiced_std = float(stats.audio_std[self.voiced_col])
+
+    def speeds(self, motion: torch.Tensor) -> torch.Tensor:
+        """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims)."""
+        rotvecs = motion * self.std.to(motion.device) + self.mean.to(motion.device)
+        points = kinematics.model_points_torch(rotvecs)[..., list(self.TIPS), :]
+        return losses.effector_speed_cm_s(points, FPS)
+
+    def loss(self, fake: torch.Tensor, real: torch.Tensor, audio: torch.Tensor) -> torch.Tensor:
+        if self.voiced_col >= 0:
+            voiced = audio[:, 1:, self.voiced_col] * self.voiced_std + self.voiced_mean >= 0.5
+        else:
+            voiced = torch.zeros(
+                audio.shape[:1] + (audio.shape[1] - 1,), dtype=torch.bool, device=audio.device
+            )
+        with torch.no_grad():
+            real_speed = self.speeds(real)
+        return losses.speed_distribution_loss(self.speeds(fake), real_speed, voiced.long())
 
 
 def seed_poses(motion: torch.Tensor, is_first: torch.Tensor, seed_frames: int) -> torch.Tensor:
@@ -302,6 +336,7 @@ class Trainer:
             m.chunk_frames + (self.hop if t.self_seed_fraction > 0 else 0),
         )
         self.wgan = t.objective == "wgan"
+        self._speed_frames = SpeedFrames(self.stats, list(config.data.features))
 
         torch.manual_seed(t.seed)  # identical initial weights in every process
         self.generator = Generator(config.generator_config())
@@ -440,6 +475,10 @@ class Trainer:
             adversarial = losses.reconstruction_loss(fake, real, t.objective)
         continuity = losses.continuity_loss(fake, seed, s, mask=~first)
         loss_g = adversarial + t.lambda_continuity * continuity
+        if t.lambda_speed > 0:
+            speed = self._speed_frames.loss(fake, real, audio)
+            loss_g = loss_g + t.lambda_speed * speed
+            out["speed"] = speed.item()
         self.opt_g.zero_grad(set_to_none=True)
         loss_g.backward()
         self.opt_g.step()

@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+import torch
 
-from gesticulate_trainer import bvh, kinematics, skeleton
+from gesticulate_trainer import bvh, kinematics, rotations, skeleton
 
 P = kinematics.MODEL_POINT_NAMES.index
 
@@ -60,3 +61,15 @@ def test_cmu_pirouette_has_a_plausible_body(shared_asset):
     # A standing dancer: head well above the feet in every frame; the hips travel.
     assert np.all(height > 50)
     assert np.ptp(pts[:, 0, 0]) > 1.0
+
+
+def test_torch_rotation_matrices_match_the_quaternion_path_and_have_finite_gradients_at_rest():
+    rng = np.random.default_rng(3)
+    rotvecs = np.concatenate(
+        [rng.normal(size=(50, 3)), 1e-6 * rng.normal(size=(5, 3)), np.zeros((1, 3))]
+    )
+    ours = kinematics.rotvec_to_matrix_torch(torch.from_numpy(rotvecs)).numpy()
+    np.testing.assert_allclose(ours, rotations.rotvec_to_matrix(rotvecs), atol=1e-12)
+    rest = torch.zeros(2, 12, 3, dtype=torch.float64, requires_grad=True)
+    kinematics.model_points_torch(rest)[..., kinematics.RIGHT_HAND_TIP, :].sum().backward()
+    assert torch.isfinite(rest.grad).all() and rest.grad.abs().sum() > 0

@@ -121,3 +121,45 @@ def test_gradient_penalty_on_a_sub_batch_uses_only_its_rows():
     # The joint forward with a sub-batch takes the same rows.
     joint_sub, _ = _loss_and_grads(critic, audio, real, fake, alpha, separate=False, gp_batch=2)
     torch.testing.assert_close(joint_sub["loss"], sub["loss"], rtol=1e-10, atol=1e-12)
+
+
+def test_effector_speed_is_the_fastest_points_distance_per_frame():
+    # Point 0 moves 1 cm a frame along x, point 1 moves 3 cm a frame along y from frame 2 on.
+    frames = torch.arange(5, dtype=torch.float64)
+    points = torch.zeros(1, 5, 2, 3, dtype=torch.float64)
+    points[0, :, 0, 0] = frames
+    points[0, 2:, 1, 1] = 3.0 * (frames[2:] - 1.0)
+    speed = losses.effector_speed_cm_s(points, fps=20.0)
+    # Within the floor under the norm (1e-6 cm^2).
+    expected = torch.tensor([20.0, 60.0, 60.0, 60.0], dtype=torch.float64)
+    torch.testing.assert_close(speed[0], expected, rtol=0.0, atol=1e-4)
+
+
+def test_speed_distribution_loss_is_the_log_speed_wasserstein_distance_per_group():
+    torch.manual_seed(0)
+    real = torch.rand(4, 10) * 30.0
+    groups = (torch.rand(4, 10) < 0.4).long()
+    # Fakes whose log(1 + speed) is the reals' shifted by 0.3, reordered within each group:
+    # every group's distance is exactly 0.3.
+    fake_log = torch.log1p(real) + 0.3
+    for value in (0, 1):
+        mask = groups == value
+        fake_log[mask] = fake_log[mask][torch.randperm(int(mask.sum()))]
+    loss = losses.speed_distribution_loss(torch.expm1(fake_log), real, groups)
+    torch.testing.assert_close(loss, torch.tensor(0.3), rtol=0.0, atol=1e-5)
+    # Still and moving frames swapped between two groups: pooled they match, per group not.
+    still, moving = torch.full((1, 6), 1.0), torch.full((1, 6), 20.0)
+    fake = torch.cat([still, moving], dim=1)
+    real = torch.cat([moving, still], dim=1)
+    halves = torch.cat([torch.zeros(1, 6), torch.ones(1, 6)], dim=1).long()
+    pooled = losses.speed_distribution_loss(fake, real, torch.zeros_like(halves))
+    torch.testing.assert_close(pooled, torch.tensor(0.0))
+    expected = torch.log1p(torch.tensor(20.0)) - torch.log1p(torch.tensor(1.0))
+    torch.testing.assert_close(losses.speed_distribution_loss(fake, real, halves), expected)
+
+
+def test_speed_distribution_loss_pulls_fake_speeds_towards_the_reals():
+    real = torch.full((2, 8), 2.0)
+    fake = torch.full((2, 8), 30.0, requires_grad=True)
+    losses.speed_distribution_loss(fake, real, torch.zeros(2, 8, dtype=torch.long)).backward()
+    assert (fake.grad > 0).all()

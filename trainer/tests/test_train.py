@@ -405,3 +405,21 @@ def test_a_run_can_go_on_from_an_exported_generator_and_critic(wgan_run, dataset
     missing = tiny_config(dataset, f'train.init_critic="{tmp_path / "none.safetensors"}"')
     with pytest.raises(TrainError, match="cannot read"):
         Trainer(missing, tmp_path / "missing", progress=False)
+
+
+def test_the_speed_distribution_loss_joins_the_generator_step_when_weighted(dataset, tmp_path):
+    """train.lambda_speed > 0 adds the speed-distribution loss (logged as "speed") to the
+    generator's loss; at 0 (the default) the step is the paper's."""
+    steps = {}
+    for weight in (0.0, 2.0):
+        trainer = Trainer(
+            tiny_config(dataset, f"train.lambda_speed={weight}"),
+            tmp_path / str(weight),
+            progress=False,
+        )
+        steps[weight] = trainer.train_step()
+    assert "speed" not in steps[0.0]
+    out = steps[2.0]
+    assert np.isfinite(out["speed"]) and out["speed"] > 0
+    expected = out["adversarial"] + out["continuity"] + 2.0 * out["speed"]
+    assert out["loss_generator"] == pytest.approx(expected, rel=1e-5)
