@@ -113,6 +113,12 @@ class TrainConfig:
     # how the fakes' effector speeds are distributed against the reals', in voiced speech and
     # elsewhere); 0 leaves it out, as the paper does.
     lambda_speed: float = 0.0
+    # Weight of the live-consistency loss (losses.live_consistency_loss): the output for a
+    # chunk's whole audio against the output for its first frames only (the rest at the mean),
+    # on the frames the live mode would show from that estimate, `live_lookahead_frames` before
+    # the newest heard one; 0 leaves it out, as the paper does.
+    lambda_live: float = 0.0
+    live_lookahead_frames: int = 2
     # The generator's mode when it makes the fakes the critic judges and the generator step's
     # fakes: "eval" (dropout off: the distribution the exported model samples) or "train"
     # (dropout on, as in the authors' code; the critic then never sees the shipped model).
@@ -274,6 +280,10 @@ def _check(config: Config) -> None:
         problems.append("train.self_seed_fraction must be within [0, 1]")
     if not t.lambda_speed >= 0:  # also rejects NaN
         problems.append("train.lambda_speed must be 0 (off) or positive")
+    if not t.lambda_live >= 0:
+        problems.append("train.lambda_live must be 0 (off) or positive")
+    if not 0 <= t.live_lookahead_frames < m.chunk_frames - m.seed_frames - 1:
+        problems.append("train.live_lookahead_frames must leave frames to show in a chunk")
     if not 0 < e.kde_grid_min < e.kde_grid_max:
         problems.append("eval.kde_grid_min must be positive and below eval.kde_grid_max")
     for key in ("train.lr_generator", "train.lr_critic"):

@@ -136,6 +136,16 @@ def speed_distribution_loss(
     return torch.stack(distances).mean()
 
 
+def live_consistency_loss(
+    full: torch.Tensor, live: torch.Tensor, shown: torch.Tensor
+) -> torch.Tensor:
+    """Mean absolute difference of `full` and `live` (B, frames, dims) over the frames where
+    `shown` (B, frames) is true, averaged over those frames and the dimensions."""
+    weights = shown.to(full.dtype)[..., None]
+    per_frame = ((full - live).abs() * weights).sum()
+    return per_frame / (weights.sum() * full.shape[-1]).clamp(min=1.0)
+
+
 def generator_adversarial_loss(fake_scores: torch.Tensor) -> torch.Tensor:
     """-E[D(fake)]."""
     return -fake_scores.mean()

@@ -423,6 +423,23 @@ class Trainer:
             seed[own, :s] = previous[:, self.hop :]
         return cur_audio, real, first, seed
 
+    def _live_consistency(
+        self, audio: torch.Tensor, z: torch.Tensor, seed: torch.Tensor, fake: torch.Tensor
+    ) -> torch.Tensor:
+        """The live-consistency loss of this step's fakes: each window is also generated with
+        only its first `heard` frames of audio (a random count per window, the rest at the
+        normalised mean 0), and compared with `fake` on the frames the live mode would show."""
+        t, m = self.config.train, self.config.model
+        frames, lookahead = m.chunk_frames, t.live_lookahead_frames
+        rng = np.random.default_rng([t.seed, self.step, 2])
+        heard = torch.from_numpy(rng.integers(m.seed_frames + lookahead + 1, frames, len(fake))).to(
+            audio.device
+        )
+        index = torch.arange(frames, device=audio.device)[None, :]
+        cut = torch.where((index < heard[:, None])[..., None], audio, torch.zeros_like(audio))
+        live = self.g_model(cut, z, seed)
+        return losses.live_consistency_loss(fake, live, index < (heard - lookahead)[:, None])
+
     def _noise(self, batch: int) -> torch.Tensor:
         return torch.randn(batch, self.config.model.noise_dim, generator=self.noise).to(self.device)
 
@@ -464,7 +481,8 @@ class Trainer:
                 gradient_penalty=c["gradient_penalty"].item(),
             )
             self.critic.requires_grad_(False)
-            fake = self.g_model(audio, self._noise(len(real)), seed)
+            z = self._noise(len(real))
+            fake = self.g_model(audio, z, seed)
             # The bare critic, not its DDP wrapper: no critic gradients to reduce here.
             adversarial = losses.generator_adversarial_loss(self.critic(audio, fake))
             self.critic.requires_grad_(True)
@@ -479,6 +497,10 @@ class Trainer:
             speed = self._speed_frames.loss(fake, real, audio)
             loss_g = loss_g + t.lambda_speed * speed
             out["speed"] = speed.item()
+        if t.lambda_live > 0:
+            live = self._live_consistency(audio, z, seed, fake)
+            loss_g = loss_g + t.lambda_live * live
+            out["live"] = live.item()
         self.opt_g.zero_grad(set_to_none=True)
         loss_g.backward()
         self.opt_g.step()

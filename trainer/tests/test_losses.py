@@ -163,3 +163,15 @@ def test_speed_distribution_loss_pulls_fake_speeds_towards_the_reals():
     fake = torch.full((2, 8), 30.0, requires_grad=True)
     losses.speed_distribution_loss(fake, real, torch.zeros(2, 8, dtype=torch.long)).backward()
     assert (fake.grad > 0).all()
+
+
+def test_live_consistency_loss_is_the_mean_absolute_difference_over_shown_frames():
+    full = torch.zeros(2, 6, 3)
+    live = torch.zeros(2, 6, 3)
+    live[0, :2] = 0.5  # shown: counts
+    live[0, 4:] = 9.0  # not shown: ignored
+    live[1, 0] = -1.0  # shown
+    shown = torch.tensor([[1, 1, 1, 0, 0, 0], [1, 1, 0, 0, 0, 0]], dtype=torch.bool)
+    loss = losses.live_consistency_loss(full, live, shown)
+    expected = (2 * 3 * 0.5 + 3 * 1.0) / (5 * 3)
+    torch.testing.assert_close(loss, torch.tensor(expected))

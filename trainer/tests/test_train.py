@@ -423,3 +423,42 @@ def test_the_speed_distribution_loss_joins_the_generator_step_when_weighted(data
     assert np.isfinite(out["speed"]) and out["speed"] > 0
     expected = out["adversarial"] + out["continuity"] + 2.0 * out["speed"]
     assert out["loss_generator"] == pytest.approx(expected, rel=1e-5)
+
+
+def test_the_live_consistency_loss_compares_with_the_output_for_the_heard_frames_only(
+    dataset, tmp_path
+):
+    """train.lambda_live: each window is generated again with its audio cut to the normalised
+    mean (0) after a random number of heard frames, and the two outputs are compared on the
+    frames shown from that estimate, train.live_lookahead_frames before the newest heard one."""
+    config = tiny_config(dataset, "train.lambda_live=5.0", "train.live_lookahead_frames=2")
+    trainer = Trainer(config, tmp_path, progress=False)
+    audio, real, first, seed = trainer._batch(0)
+    z = trainer._noise(len(real))
+    calls = []
+
+    def generator(a, noise, s):
+        """Each frame's output is the sum of the audio from it to the chunk's end: cutting the
+        audio changes every shown frame."""
+        calls.append(a)
+        future = a.sum(dim=-1).flip(1).cumsum(dim=1).flip(1)
+        return future[..., None].expand(-1, -1, real.shape[-1]) + noise[:, :1, None]
+
+    trainer.g_model = generator
+    fake = generator(audio, z, seed)
+    loss = trainer._live_consistency(audio, z, seed, fake)
+    cut = calls[-1]
+    heard = (cut != 0).any(dim=-1).sum(dim=1)
+    expected = []
+    for b in range(len(audio)):
+        h = int(heard[b])
+        assert (cut[b, h:] == 0).all() and torch.equal(cut[b, :h], audio[b, :h])
+        assert config.model.seed_frames + 2 < h < config.model.chunk_frames
+        expected.append(
+            (fake[b, : h - 2] - generator(cut[b : b + 1], z[b : b + 1], seed)[0, : h - 2]).abs()
+        )
+    want = torch.cat([e.reshape(-1) for e in expected]).mean()
+    assert want > 0
+    torch.testing.assert_close(loss, want)
+    out = Trainer(config, tmp_path / "step", progress=False).train_step()
+    assert np.isfinite(out["live"])
