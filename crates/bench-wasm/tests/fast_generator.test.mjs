@@ -15,12 +15,12 @@ import { fileURLToPath } from 'node:url';
 const REFERENCE_TOLERANCE = 1e-5;
 /// The same over a 70-chunk chain, where each chunk's seed poses are the previous output: the
 /// chain carries last-bit differences on (two f32 summation orders, and in wasm the
-/// reference's `exp` and `tanh` from Rust's own maths library), and how far depends on the
-/// inputs, natively too (`gesticulate bench precision`: on 8 random 70-chunk chains the native
-/// fast path is 5.5e-6 to 1.9e-5 from the reference, and the reference moves up to 1.1e-5 from
-/// itself when one input value changes by one ulp; this chain gives 4.5e-6 natively and 1.5e-5
-/// here). Single chunks stay within 1e-5.
-const SEQUENCE_TOLERANCE = 3e-5;
+/// reference's `exp` and `tanh` from Rust's own maths library) as far as the model's own
+/// sensitivity takes them, natively too (`gesticulate bench precision` with the bundled model:
+/// on 8 random 70-chunk chains the native fast path ends 1.2e-5 to 1.05e-4 from the reference,
+/// and the reference 7.2e-6 to 7.7e-5 from itself when one input value moves by one ulp). The
+/// native test holds chains to the same bound. Single chunks stay within 1e-5.
+const SEQUENCE_TOLERANCE = 3e-4;
 
 const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..', '..');
 const PKG = process.env.BENCH_WASM_PKG || path.join(ROOT, 'target', 'bench-wasm-pkg');

@@ -7,12 +7,20 @@ use gesture_model::fast::simd::Backend;
 use gesture_model::generator::max_abs_difference;
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
-use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
+use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model};
 
 /// Largest allowed difference from the reference, in normalised units, per element.
 const REFERENCE_TOLERANCE: f32 = 1e-5;
 /// Largest allowed difference from PyTorch (the golden outputs), as for the reference.
 const GOLDEN_TOLERANCE: f32 = 1e-4;
+/// Largest allowed difference over a 70-chunk chain, where each chunk's seed poses are the
+/// previous chunk's output: the chain carries the last-bit differences of two summation orders
+/// on, as far as the model's own sensitivity takes them. `gesticulate bench precision` with the
+/// bundled model, on 8 random 70-chunk chains: the fast path ends 1.2e-5 to 1.05e-4 from the
+/// reference, and the reference 7.2e-6 to 7.7e-5 from itself when one value of its first seed
+/// moves by one ulp. A chain that hands on wrong seeds is orders of magnitude further off
+/// (checked below).
+const CHAIN_TOLERANCE: f32 = 3e-4;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -146,11 +154,25 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
         let diff = max_abs_difference(&got, &want);
         eprintln!("70-chunk sequence on {}: {diff:e}", backend.name());
         assert!(
-            diff <= REFERENCE_TOLERANCE,
+            diff <= CHAIN_TOLERANCE,
             "{}: {diff} over the sequence",
             backend.name()
         );
     }
+    // The bound still tells a chain from chunks that are not chained: every chunk seeded with
+    // the first seed instead of its predecessor's output.
+    let unchained: Vec<ChunkInput> = chunks
+        .iter()
+        .map(|c| ChunkInput {
+            audio: c.audio.clone(),
+            z: c.z.clone(),
+            seed: first_seed.clone(),
+        })
+        .collect();
+    let mut fast = FastGenerator::new(&model.weights, 1).expect("fast generator");
+    let wrong = fast.generate(&unchained).expect("valid chunks");
+    let off = max_abs_difference(&wrong, &want);
+    assert!(off > 100.0 * CHAIN_TOLERANCE, "unchained chunks only {off} off");
 }
 
 #[test]

@@ -120,11 +120,14 @@ fn tile<S: Simd, const MR: usize, const NP: usize>(
     let k = w.in_dim;
     let a_rows: [&[f32]; MR] =
         std::array::from_fn(|i| &a.data[(row + i) * a.stride..(row + i) * a.stride + k]);
-    let panels: [&[f32]; NP] = std::array::from_fn(|j| w.panel(first + j));
+    // Each panel as `k` rows of PANEL values: with the lengths known to be `k`, the loop
+    // below indexes without bounds checks.
+    let panels: [&[[f32; PANEL]]; NP] =
+        std::array::from_fn(|j| &w.panel(first + j).as_chunks::<PANEL>().0[..k]);
     let mut acc = [[[s.splat(0.0); 2]; NP]; MR];
     for kk in 0..k {
         for j in 0..NP {
-            let b = &panels[j][kk * PANEL..(kk + 1) * PANEL];
+            let b = &panels[j][kk];
             let b0 = s.load(b);
             let b1 = s.load(&b[LANES..]);
             for i in 0..MR {
