@@ -172,7 +172,10 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
     let mut fast = FastGenerator::new(&model.weights, 1).expect("fast generator");
     let wrong = fast.generate(&unchained).expect("valid chunks");
     let off = max_abs_difference(&wrong, &want);
-    assert!(off > 100.0 * CHAIN_TOLERANCE, "unchained chunks only {off} off");
+    assert!(
+        off > 100.0 * CHAIN_TOLERANCE,
+        "unchained chunks only {off} off"
+    );
 }
 
 #[test]
