@@ -11,11 +11,11 @@ over the batch, so it is on the scale of one chunk rather than one number.
 
 The speed-distribution loss (not in the paper; `train.lambda_speed`, 0 by default) is a 1-D
 Wasserstein distance between the fake and the real windows' per-frame effector speeds (the
-evaluation's measure: the fastest of the hand tips and the head top), on a log scale and within
-each group of frames (voiced speech, the rest). The fakes and the reals of a batch share their
-audio, so each group holds as many frames of both; sorting each side pairs them quantile by
-quantile. It tells the generator how often the corpus holds still, which a critic of short
-windows barely sees.
+evaluation's measure, `motion_stats.effector_speed_torch`: the fastest of the hand tips and the
+head top), on a log scale and within each group of frames (voiced speech, the rest). The fakes
+and the reals of a batch share their audio, so each group holds as many frames of both; sorting
+each side pairs them quantile by quantile. It tells the generator how often the corpus holds
+still, which a critic of short windows barely sees.
 """
 
 from __future__ import annotations
@@ -109,15 +109,6 @@ def continuity_loss(
         return per_sample.mean()
     weights = mask.to(per_sample.dtype)
     return (per_sample * weights).sum() / weights.sum().clamp(min=1.0)
-
-
-def effector_speed_cm_s(points_cm: torch.Tensor, fps: float) -> torch.Tensor:
-    """(B, frames - 1) speed of the fastest of the given points (B, frames, P, 3), frame k's
-    from frame k-1 to k; differentiable (a tiny floor under the norm keeps holds' gradients
-    finite)."""
-    step = points_cm[:, 1:] - points_cm[:, :-1]
-    distance = ((step * step).sum(dim=-1) + 1e-6).sqrt()
-    return distance.amax(dim=-1) * fps
 
 
 def speed_distribution_loss(

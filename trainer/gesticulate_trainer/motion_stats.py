@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import torch
 from scipy.ndimage import binary_dilation
 from scipy.signal import argrelmin
 
@@ -37,13 +38,33 @@ APEX_WINDOW_S = 0.4
 MATCH_WINDOW_S = 0.5
 
 
+# The effector points of `kinematics.MODEL_POINT_NAMES`: the middle-finger tips and the head top.
+EFFECTOR_POINTS = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP, kinematics.HEAD_TOP)
+
+
+def fastest_point_speed(
+    points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0
+) -> torch.Tensor:
+    """(..., frames - 1) speed of the fastest of the points (..., frames, P, 3), frame k's from
+    frame k-1 to k. `floor_cm2` under the squared distance keeps the gradient finite where a
+    point holds still (the training loss needs that; the measure uses 0)."""
+    step = points_cm[..., 1:, :, :] - points_cm[..., :-1, :, :]
+    return ((step * step).sum(dim=-1) + floor_cm2).sqrt().amax(dim=-1) * fps
+
+
+def effector_speed_torch(rotvecs: torch.Tensor, floor_cm2: float = 0.0) -> torch.Tensor:
+    """(..., frames - 1) effector speed (cm/s) of motion (..., frames, 36); differentiable."""
+    points = kinematics.model_points_torch(rotvecs)[..., list(EFFECTOR_POINTS), :]
+    return fastest_point_speed(points, FPS, floor_cm2)
+
+
 def effector_speed_cm_s(rotvecs: np.ndarray) -> np.ndarray:
     """(frames,) speed of the fastest of hand tips and head top; frame 0 copies frame 1."""
-    pts = kinematics.model_points_cm(rotvecs)
-    ends = pts[:, [kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP, kinematics.HEAD_TOP]]
-    if len(ends) < 2:
-        return np.zeros(len(ends))
-    speed = np.linalg.norm(np.diff(ends, axis=0), axis=-1).max(axis=1) * FPS
+    v = np.asarray(rotvecs, dtype=np.float64).reshape(len(rotvecs), -1)
+    if len(v) < 2:
+        return np.zeros(len(v))
+    with torch.no_grad():
+        speed = effector_speed_torch(torch.from_numpy(v)).numpy()
     return np.concatenate([speed[:1], speed])
 
 

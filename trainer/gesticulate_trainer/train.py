@@ -47,13 +47,12 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from gesticulate_trainer import kinematics, losses, scaling
+from gesticulate_trainer import losses, motion_stats, scaling
 from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
 from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
 from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.model import Critic, Generator, parameter_count
-from gesticulate_trainer.skeleton import FPS
 
 
 class TrainError(ValueError):
@@ -139,11 +138,12 @@ class SpeedFrames:
     rotation vectors, and which frames are voiced (`voiced_fraction` >= 0.5, as the evaluation
     counts them; every frame is one group when the features leave voicing out)."""
 
-    TIPS = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP, kinematics.HEAD_TOP)
+    # Under the squared step (cm^2): keeps the gradient finite where the effectors hold still.
+    FLOOR_CM2 = 1e-6
 
-    def __init__(self, stats: Stats, features: list[str]) -> None:
-        self.mean = torch.from_numpy(stats.motion_mean.astype(np.float32))
-        self.std = torch.from_numpy(stats.motion_std.astype(np.float32))
+    def __init__(self, stats: Stats, features: list[str], device: torch.device) -> None:
+        self.mean = torch.from_numpy(stats.motion_mean.astype(np.float32)).to(device)
+        self.std = torch.from_numpy(stats.motion_std.astype(np.float32)).to(device)
         self.voiced_col = features.index("voiced_fraction") if "voiced_fraction" in features else -1
         if self.voiced_col >= 0:
             self.voiced_mean = float(stats.audio_mean[self.voiced_col])
@@ -151,9 +151,7 @@ class SpeedFrames:
 
     def speeds(self, motion: torch.Tensor) -> torch.Tensor:
         """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims)."""
-        rotvecs = motion * self.std.to(motion.device) + self.mean.to(motion.device)
-        points = kinematics.model_points_torch(rotvecs)[..., list(self.TIPS), :]
-        return losses.effector_speed_cm_s(points, FPS)
+        return motion_stats.effector_speed_torch(motion * self.std + self.mean, self.FLOOR_CM2)
 
     def loss(self, fake: torch.Tensor, real: torch.Tensor, audio: torch.Tensor) -> torch.Tensor:
         if self.voiced_col >= 0:
@@ -336,7 +334,7 @@ class Trainer:
             m.chunk_frames + (self.hop if t.self_seed_fraction > 0 else 0),
         )
         self.wgan = t.objective == "wgan"
-        self._speed_frames = SpeedFrames(self.stats, list(config.data.features))
+        self._speed_frames = SpeedFrames(self.stats, list(config.data.features), self.device)
 
         torch.manual_seed(t.seed)  # identical initial weights in every process
         self.generator = Generator(config.generator_config())

@@ -5,7 +5,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from gesticulate_trainer import losses
+from gesticulate_trainer import losses, motion_stats
 from gesticulate_trainer.model import Critic
 
 
@@ -129,7 +129,7 @@ def test_effector_speed_is_the_fastest_points_distance_per_frame():
     points = torch.zeros(1, 5, 2, 3, dtype=torch.float64)
     points[0, :, 0, 0] = frames
     points[0, 2:, 1, 1] = 3.0 * (frames[2:] - 1.0)
-    speed = losses.effector_speed_cm_s(points, fps=20.0)
+    speed = motion_stats.fastest_point_speed(points, fps=20.0, floor_cm2=1e-6)
     # Within the floor under the norm (1e-6 cm^2).
     expected = torch.tensor([20.0, 60.0, 60.0, 60.0], dtype=torch.float64)
     torch.testing.assert_close(speed[0], expected, rtol=0.0, atol=1e-4)
