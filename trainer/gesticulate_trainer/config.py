@@ -113,6 +113,16 @@ class TrainConfig:
     # how the fakes' effector speeds are distributed against the reals', in voiced speech and
     # elsewhere); 0 leaves it out, as the paper does.
     lambda_speed: float = 0.0
+    # Position groups of the speed loss within a window (`SpeedFrames.position_bins`): 1 pools
+    # every frame; 2 or more give the seam (the two frames after the seed, where a chunk's own
+    # motion takes over from the seed it copies) a group of its own and split the other frames
+    # into `speed_position_bins - 1` runs, so the loss also sees how speed varies along a chunk.
+    speed_position_bins: int = 1
+    # Frames at least this long after their file's last speech (or before its first) form a
+    # class of the speed loss of their own ("rest"), beside voiced speech and the other frames,
+    # so motion there is not matched against the motion of unvoiced speech; 0 leaves them with
+    # the other frames.
+    speed_rest_s: float = 0.0
     # Weight of the live-consistency loss (losses.live_consistency_loss): the output for a
     # chunk's whole audio against the output for its first frames only (the rest at the mean),
     # on the frames the live mode would show from that estimate, `live_lookahead_frames` before
@@ -280,6 +290,13 @@ def _check(config: Config) -> None:
         problems.append("train.self_seed_fraction must be within [0, 1]")
     if not t.lambda_speed >= 0:  # also rejects NaN
         problems.append("train.lambda_speed must be 0 (off) or positive")
+    if not t.speed_rest_s >= 0:
+        problems.append("train.speed_rest_s must be 0 (off) or positive")
+    if not 1 <= t.speed_position_bins <= m.chunk_frames - 3:
+        problems.append(
+            f"train.speed_position_bins must be within [1, {m.chunk_frames - 3}] "
+            "(model.chunk_frames - 3)"
+        )
     if not t.lambda_live >= 0:
         problems.append("train.lambda_live must be 0 (off) or positive")
     if not 0 <= t.live_lookahead_frames < m.chunk_frames - m.seed_frames - 1:

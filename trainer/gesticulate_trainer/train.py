@@ -53,6 +53,8 @@ from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
 from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.model import Critic, Generator, parameter_count
+from gesticulate_trainer.skeleton import FPS
+from gesticulate_trainer.synth.prosody import analyse
 
 
 class TrainError(ValueError):
@@ -98,7 +100,9 @@ def pick_device(name: str, dist_info: Distributed) -> torch.device:
 class WindowSampler:
     """Training windows of one split: normalised audio and motion, and where windows may start."""
 
-    def __init__(self, split: Split, stats: Stats, features: int, chunk_frames: int) -> None:
+    def __init__(
+        self, split: Split, stats: Stats, features: int, chunk_frames: int, rest_frames: int = 0
+    ) -> None:
         self.chunk_frames = chunk_frames
         audio = (split.audio[:, :features] - stats.audio_mean[:features]) / stats.audio_std[
             :features
@@ -116,12 +120,13 @@ class WindowSampler:
             raise TrainError(f"no file of the training split has {chunk_frames} frames or more")
         self.starts = np.concatenate(starts)
         self.file_starts = np.array(file_starts, dtype=np.int64)
+        self.rest = torch.from_numpy(rest_mask(split, rest_frames))
 
     def batch(
         self, seed: int, step: int, iteration: int, size: int, first_fraction: float, part: slice
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(audio, motion, is_first) of the `part` slice of a global batch of `size` windows,
-        a pure function of (seed, step, iteration)."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(audio, motion, is_first, rest) of the `part` slice of a global batch of `size`
+        windows, a pure function of (seed, step, iteration); `rest` is `rest_mask` per frame."""
         rng = np.random.default_rng([seed, step, iteration])
         first = rng.random(size) < first_fraction
         starts = np.where(
@@ -130,7 +135,29 @@ class WindowSampler:
             self.starts[rng.integers(0, len(self.starts), size)],
         )[part]
         index = torch.from_numpy(starts[:, None] + np.arange(self.chunk_frames)[None, :])
-        return self.audio[index], self.motion[index], torch.from_numpy(first[part])
+        return (
+            self.audio[index],
+            self.motion[index],
+            torch.from_numpy(first[part]),
+            self.rest[index],
+        )
+
+
+def rest_mask(split: Split, rest_frames: int) -> np.ndarray:
+    """(frames,) True where a frame comes at least `rest_frames` frames after the last speech
+    of its file (speech as `motion_stats` finds it), or with no speech before it in its file;
+    all False when `rest_frames` is 0. Unlike the evaluation's silence it looks back only,
+    as a generator can (through its seed and its window's audio)."""
+    out = np.zeros(split.frames, dtype=bool)
+    if rest_frames <= 0:
+        return out
+    for i in range(len(split.file_ids)):
+        a, b = int(split.offsets[i]), int(split.offsets[i + 1])
+        speech = analyse(split.audio[a:b]).speech
+        last = np.where(speech, np.arange(b - a), -1)
+        last = np.maximum.accumulate(last) if len(last) else last
+        out[a:b] = (last < 0) | (np.arange(b - a) - last >= rest_frames)
+    return out
 
 
 class SpeedFrames:
@@ -141,7 +168,16 @@ class SpeedFrames:
     # Under the squared step (cm^2): keeps the gradient finite where the effectors hold still.
     FLOOR_CM2 = 1e-6
 
-    def __init__(self, stats: Stats, features: list[str], device: torch.device) -> None:
+    def __init__(
+        self,
+        stats: Stats,
+        features: list[str],
+        device: torch.device,
+        position_bins: torch.Tensor | None = None,
+    ) -> None:
+        # (frames - 1,) group of each speed frame by its place in the window; None: one group.
+        self.position_bins = None if position_bins is None else position_bins.to(device)
+        self.bin_count = 1 if position_bins is None else int(position_bins.max()) + 1
         self.mean = torch.from_numpy(stats.motion_mean.astype(np.float32)).to(device)
         self.std = torch.from_numpy(stats.motion_std.astype(np.float32)).to(device)
         self.voiced_col = features.index("voiced_fraction") if "voiced_fraction" in features else -1
@@ -153,16 +189,45 @@ class SpeedFrames:
         """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims)."""
         return motion_stats.effector_speed_torch(motion * self.std + self.mean, self.FLOOR_CM2)
 
-    def loss(self, fake: torch.Tensor, real: torch.Tensor, audio: torch.Tensor) -> torch.Tensor:
+    def loss(
+        self,
+        fake: torch.Tensor,
+        real: torch.Tensor,
+        audio: torch.Tensor,
+        rest: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The speed-distribution loss of a batch; frames where `rest` (B, frames) is true
+        form a class of their own beside voiced speech and the other frames."""
         if self.voiced_col >= 0:
             voiced = audio[:, 1:, self.voiced_col] * self.voiced_std + self.voiced_mean >= 0.5
         else:
             voiced = torch.zeros(
                 audio.shape[:1] + (audio.shape[1] - 1,), dtype=torch.bool, device=audio.device
             )
+        groups = voiced.long()
+        if rest is not None:
+            groups = torch.where(rest[:, 1:].to(groups.device), 2, groups)
+        if self.position_bins is not None:
+            groups = groups * self.bin_count + self.position_bins[None, : groups.shape[1]]
         with torch.no_grad():
             real_speed = self.speeds(real)
-        return losses.speed_distribution_loss(self.speeds(fake), real_speed, voiced.long())
+        return losses.speed_distribution_loss(self.speeds(fake), real_speed, groups)
+
+    @staticmethod
+    def position_bins(chunk_frames: int, seed_frames: int, bins: int) -> torch.Tensor | None:
+        """(chunk_frames - 1,) bin of each speed frame (frame j's speed is from frame j to
+        j + 1): with 2 or more bins, the two steps into frames `seed_frames` and
+        `seed_frames + 1` (the seam) are bin 0, and the other steps fall into `bins - 1`
+        contiguous runs of (nearly) equal length in window order; None for one bin."""
+        if bins <= 1:
+            return None
+        steps = chunk_frames - 1
+        seam = {seed_frames - 1, seed_frames}
+        others = [j for j in range(steps) if j not in seam]
+        out = torch.zeros(steps, dtype=torch.long)
+        for b, run in enumerate(np.array_split(np.array(others), bins - 1)):
+            out[torch.from_numpy(run)] = b + 1
+        return out
 
 
 def seed_poses(motion: torch.Tensor, is_first: torch.Tensor, seed_frames: int) -> torch.Tensor:
@@ -332,9 +397,15 @@ class Trainer:
             self.stats,
             self.features,
             m.chunk_frames + (self.hop if t.self_seed_fraction > 0 else 0),
+            rest_frames=int(round(t.speed_rest_s * FPS)),
         )
         self.wgan = t.objective == "wgan"
-        self._speed_frames = SpeedFrames(self.stats, list(config.data.features), self.device)
+        self._speed_frames = SpeedFrames(
+            self.stats,
+            list(config.data.features),
+            self.device,
+            SpeedFrames.position_bins(m.chunk_frames, m.seed_frames, t.speed_position_bins),
+        )
 
         torch.manual_seed(t.seed)  # identical initial weights in every process
         self.generator = Generator(config.generator_config())
@@ -380,22 +451,28 @@ class Trainer:
 
     def _batch(
         self, iteration: int
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(audio, real, is_first, seed) of this process's part of a training batch."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(audio, real, is_first, seed, rest) of this process's part of a training batch."""
         t, m = self.config.train, self.config.model
         per = t.batch_size // self.dist.world_size
         part = slice(self.dist.rank * per, (self.dist.rank + 1) * per)
-        audio, motion, first = self.sampler.batch(
+        audio, motion, first, rest = self.sampler.batch(
             t.seed, self.step, iteration, t.batch_size, t.first_chunk_fraction, part
         )
         audio, motion, first = audio.to(self.device), motion.to(self.device), first.to(self.device)
+        rest = rest.to(self.device)
         if t.self_seed_fraction <= 0:
-            return audio, motion, first, seed_poses(motion, first, m.seed_frames)
-        return self._self_seeded(iteration, audio, motion, first)
+            return audio, motion, first, seed_poses(motion, first, m.seed_frames), rest
+        return self._self_seeded(iteration, audio, motion, first, rest)
 
     def _self_seeded(
-        self, iteration: int, audio: torch.Tensor, motion: torch.Tensor, first: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        self,
+        iteration: int,
+        audio: torch.Tensor,
+        motion: torch.Tensor,
+        first: torch.Tensor,
+        rest: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """From windows of a chunk plus a hop: the last chunk of each window, seeded with the
         ground truth or, for a `train.self_seed_fraction` of them, with the generator's own
         output for the chunk before (as synthesis chains chunks); a first-chunk window keeps
@@ -419,7 +496,8 @@ class Trainer:
                     seed_poses(motion[own, :frames], torch.zeros_like(first[own]), s),
                 )
             seed[own, :s] = previous[:, self.hop :]
-        return cur_audio, real, first, seed
+        cur_rest = torch.where(first[:, None], rest[:, :frames], rest[:, self.hop :])
+        return cur_audio, real, first, seed, cur_rest
 
     def _live_consistency(
         self, audio: torch.Tensor, z: torch.Tensor, seed: torch.Tensor, fake: torch.Tensor
@@ -454,7 +532,7 @@ class Trainer:
             # critic-only updates before the run's first generator update.
             warmup = t.critic_warmup if self.step == 0 else 0
             for i in range(warmup + t.n_critic):
-                audio, real, first, seed = self._batch(
+                audio, real, first, seed, rest = self._batch(
                     i - warmup if i >= warmup else t.n_critic + i
                 )
                 with torch.no_grad():
@@ -485,14 +563,14 @@ class Trainer:
             adversarial = losses.generator_adversarial_loss(self.critic(audio, fake))
             self.critic.requires_grad_(True)
         else:
-            audio, real, first, seed = self._batch(0)
+            audio, real, first, seed, rest = self._batch(0)
             z = torch.zeros(len(real), self.config.model.noise_dim, device=self.device)
             fake = self.g_model(audio, z, seed)
             adversarial = losses.reconstruction_loss(fake, real, t.objective)
         continuity = losses.continuity_loss(fake, seed, s, mask=~first)
         loss_g = adversarial + t.lambda_continuity * continuity
         if t.lambda_speed > 0:
-            speed = self._speed_frames.loss(fake, real, audio)
+            speed = self._speed_frames.loss(fake, real, audio, rest if t.speed_rest_s > 0 else None)
             loss_g = loss_g + t.lambda_speed * speed
             out["speed"] = speed.item()
         if t.lambda_live > 0:

@@ -16,11 +16,12 @@ from gesticulate_trainer.checkpoint import (
 )
 from gesticulate_trainer.cli import main
 from gesticulate_trainer.config import load_config
-from gesticulate_trainer.dataset import load_split, load_stats
+from gesticulate_trainer.dataset import Split, load_split, load_stats
 from gesticulate_trainer.evaluate import generate_split, model_from_checkpoint
 from gesticulate_trainer.export import load_exported
+from gesticulate_trainer.synth.prosody import POWER_COL, VOICED_COL
 from gesticulate_trainer.synthesis import synthesize
-from gesticulate_trainer.train import Trainer, TrainError, train
+from gesticulate_trainer.train import SpeedFrames, Trainer, TrainError, rest_mask, train
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 
@@ -350,11 +351,11 @@ def test_self_seeded_windows_are_seeded_with_the_generators_own_previous_chunk(d
     assert trainer.sampler.chunk_frames == m.chunk_frames + hop
     t = config.train
     per = slice(0, t.batch_size)
-    audio_all, motion_all, first = trainer.sampler.batch(
+    audio_all, motion_all, first, _ = trainer.sampler.batch(
         t.seed, 0, 0, t.batch_size, t.first_chunk_fraction, per
     )
     noise_state = trainer.noise.get_state()
-    audio, real, got_first, seed = trainer._batch(0)
+    audio, real, got_first, seed, _ = trainer._batch(0)
     assert torch.equal(got_first, first) and first.any() and (~first).any()
     own = ~first
     assert torch.equal(real[own], motion_all[own, hop:])
@@ -375,7 +376,7 @@ def test_self_seeded_windows_are_seeded_with_the_generators_own_previous_chunk(d
     assert not torch.allclose(seed[own, :s], real[own, :s]), "seeds are not the ground truth"
 
     teacher = Trainer(tiny_config(dataset), tmp_path / "teacher", progress=False)
-    _, real0, first0, seed0 = teacher._batch(0)
+    _, real0, first0, seed0, _ = teacher._batch(0)
     assert torch.equal(seed0[~first0, :s], real0[~first0, :s])
 
 
@@ -425,6 +426,65 @@ def test_the_speed_distribution_loss_joins_the_generator_step_when_weighted(data
     assert out["loss_generator"] == pytest.approx(expected, rel=1e-5)
 
 
+def test_speed_position_bins_give_the_seam_a_group_of_its_own(dataset, tmp_path):
+    """With train.speed_position_bins = 4 the two steps after the seed are one group and the
+    other steps three runs in window order; a fake that differs from the real only by a jerk at
+    the seam costs that group's distance, diluted over every frame with one bin."""
+    assert SpeedFrames.position_bins(34, 4, 1) is None
+    bins = SpeedFrames.position_bins(34, 4, 4).tolist()
+    assert len(bins) == 33 and bins[3:5] == [0, 0]
+    others = bins[:3] + bins[5:]
+    assert others == sorted(others) and set(others) == {1, 2, 3}
+    assert max(others.count(b) for b in (1, 2, 3)) - min(others.count(b) for b in (1, 2, 3)) <= 1
+
+    trainer = Trainer(
+        tiny_config(dataset, "train.speed_position_bins=4"), tmp_path / "bins", progress=False
+    )
+    pooled = Trainer(tiny_config(dataset), tmp_path / "pooled", progress=False)
+    audio, real, _, _ = trainer.sampler.batch(0, 0, 0, 8, 0.0, slice(None))
+    fake = real.clone()
+    fake[:, 4:] += 0.5  # a jump into frame 4: only the step from frame 3 to 4 changes
+    seam = trainer._speed_frames.loss(fake, real, audio).item()
+    diluted = pooled._speed_frames.loss(fake, real, audio).item()
+    assert trainer._speed_frames.loss(real, real, audio).item() == pytest.approx(0.0, abs=1e-6)
+    assert seam > 3 * diluted > 0
+
+
+def test_rest_frames_come_after_the_last_speech_and_take_a_class_of_their_own(dataset, tmp_path):
+    """rest_mask marks frames train.speed_rest_s or more after their file's last speech (and
+    those before its first); with it, fake motion in rest frames is matched against real rest
+    frames only, not against the motion of unvoiced speech."""
+    frames = 200
+    audio = np.zeros((frames, 3), dtype=np.float32)
+    audio[:, POWER_COL] = -70.0
+    audio[50:100, POWER_COL] = -20.0
+    audio[50:100, VOICED_COL] = 1.0
+    split = Split(
+        audio=audio,
+        motion=np.zeros((frames, 36), dtype=np.float32),
+        labels=np.full(frames, -1, dtype=np.int16),
+        offsets=np.array([0, frames]),
+        file_ids=("a",),
+    )
+    assert not rest_mask(split, 0).any()
+    rest = rest_mask(split, 30)
+    assert rest[:50].all() and not rest[50:129].any() and rest[129:].all()
+
+    config = tiny_config(dataset, "train.speed_rest_s=0.5")
+    trainer = Trainer(config, tmp_path, progress=False)
+    audio_b, real, _, rest_b = trainer.sampler.batch(0, 0, 0, 64, 0.0, slice(None))
+    assert rest_b.shape == real.shape[:2] and rest_b.any() and (~rest_b).any()
+    frames_rest = rest_b[:, 1:]
+    fake = real.clone()
+    fake[:, 1:][frames_rest] += 0.3 * torch.randn_like(fake[:, 1:][frames_rest])
+    apart = trainer._speed_frames.loss(fake, real, audio_b, rest_b).item()
+    pooled = trainer._speed_frames.loss(fake, real, audio_b).item()
+    assert trainer._speed_frames.loss(real, real, audio_b, rest_b).item() == pytest.approx(
+        0.0, abs=1e-6
+    )
+    assert apart > pooled > 0
+
+
 def test_the_live_consistency_loss_compares_with_the_output_for_the_heard_frames_only(
     dataset, tmp_path
 ):
@@ -433,7 +493,7 @@ def test_the_live_consistency_loss_compares_with_the_output_for_the_heard_frames
     frames shown from that estimate, train.live_lookahead_frames before the newest heard one."""
     config = tiny_config(dataset, "train.lambda_live=5.0", "train.live_lookahead_frames=2")
     trainer = Trainer(config, tmp_path, progress=False)
-    audio, real, first, seed = trainer._batch(0)
+    audio, real, first, seed, _ = trainer._batch(0)
     z = trainer._noise(len(real))
     calls = []
 

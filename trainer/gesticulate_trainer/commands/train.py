@@ -31,8 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Trains on a dataset written by `prepare`. The run folder gets config.toml (the "
             "resolved configuration), log.jsonl, tensorboard/ (when tensorboard is installed), "
-            "last.pt and best.pt (best dev-set KDE on rotations). Under torchrun it runs data "
-            "parallel."
+            "last.pt and best.pt (the best dev_fair_sum: the fixed-bandwidth dev-set KDE summed "
+            "over rotations, positions and velocities). Under torchrun it runs data parallel."
         ),
     )
     parser.add_argument("--run-dir", type=Path, required=True, help="run folder")
