@@ -9,6 +9,7 @@ from _training_data import build_tiny_dataset, tiny_config
 
 from gesticulate_trainer import evaluate
 from gesticulate_trainer.cli import main
+from gesticulate_trainer.commands.train import evaluation_summary
 from gesticulate_trainer.config import Config
 from gesticulate_trainer.dataset import Split
 from gesticulate_trainer.export import TINY_CONFIG
@@ -187,6 +188,13 @@ def test_eval_reports_wgan_and_baseline_side_by_side(runs, capsys):
         assert ref["kde_fixed"][s]["mean"] > w["kde_fixed"][s]["mean"]
     assert 0.0 < ref["still_voiced"]["mean"] < 1.0 and ref["still_silence"]["mean"] > 0.8
     assert 0.0 <= ref["speed_hist_tv"]["mean"] < w["speed_hist_tv"]["mean"]
+    # What a manifest keeps of it: the fixed-bandwidth gaps and the coverage measures too.
+    summary = evaluation_summary(results)
+    assert summary["reference"]["still_silence"] == round(ref["still_silence"]["mean"], 4)
+    kept = summary["models"]["WGAN"]
+    assert kept["gap_fixed"]["velocities"] == round(w["gap_fixed"]["velocities"], 3)
+    assert kept["still_silence"][0] == round(w["still_silence"]["mean"], 4)
+    assert set(kept) >= {"kde", "median_speed_voiced_cm_s", "gesture_class_tv", "speed_hist_tv"}
     report = (out / "report.md").read_text()
     assert "| WGAN |" in report and "| L1 |" in report and "still while voiced" in report
     assert "re-sampled corpus generator (reference)" in report and "rotations fixed" in report

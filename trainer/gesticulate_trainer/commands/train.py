@@ -89,9 +89,11 @@ def _fail(message: str, code: int = 1) -> int:
 
 
 def evaluation_summary(results: dict) -> dict:
-    """The compact form of eval's results.json that goes into a manifest."""
+    """The compact form of eval's results.json that goes into a manifest: the paper protocol's
+    KDE and, when the evaluation had the re-sampled corpus reference, the fixed-bandwidth
+    gaps and the mode-coverage measures against it (mean, s.e. over generations)."""
     gt = results["ground_truth"]
-    out = {
+    out: dict = {
         "split_frames": results["frames"],
         "ground_truth": {
             "kde_self": {s: round(v["mean"], 3) for s, v in gt["kde_self"].items()},
@@ -99,13 +101,37 @@ def evaluation_summary(results: dict) -> dict:
         },
         "models": {},
     }
+    coverage = (
+        "still_voiced",
+        "still_silence",
+        "median_speed_voiced_cm_s",
+        "speed_hist_tv",
+        "gesture_class_tv",
+    )
+
+    def pair(value: dict) -> list[float]:
+        return [round(value["mean"], 4), round(value["sem"], 4)]
+
+    fair = results.get("fair")
+    if fair is not None:
+        ref = fair["reference"]
+        out["reference"] = {
+            "source": fair["source"],
+            "kde_fixed": {s: round(v["mean"], 3) for s, v in ref["kde_fixed"].items()},
+            **{k: round(ref[k]["mean"], 4) for k in coverage if k in ref},
+        }
     for label, m in results["models"].items():
-        out["models"][label] = {
+        entry = {
             "kde": {s: [round(v["mean"], 3), round(v["sem"], 3)] for s, v in m["kde"].items()},
             "still_voiced": round(m["still_voiced"]["mean"], 4),
             "speed_hist_tv": round(m["speed_hist_tv"]["mean"], 4),
             "diversity_cm": round(m["diversity_cm"], 3),
         }
+        if "gap_fixed" in m:
+            entry["gap_fixed"] = {s: round(v, 3) for s, v in m["gap_fixed"].items()}
+            fair_only = ("still_silence", "median_speed_voiced_cm_s", "gesture_class_tv")
+            entry.update({k: pair(m[k]) for k in fair_only if k in m})
+        out["models"][label] = entry
     return out
 
 
