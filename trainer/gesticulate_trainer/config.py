@@ -123,6 +123,9 @@ class TrainConfig:
     # so motion there is not matched against the motion of unvoiced speech; 0 leaves them with
     # the other frames.
     speed_rest_s: float = 0.0
+    # Weight of the seam loss (losses.seam_loss): the fakes' accelerations around the first
+    # generated frames against the reals', per dimension; 0 leaves it out, as the paper does.
+    lambda_seam: float = 0.0
     # Weight of the live-consistency loss (losses.live_consistency_loss): the output for a
     # chunk's whole audio against the output for its first frames only (the rest at the mean),
     # on the frames the live mode would show from that estimate, `live_lookahead_frames` before
@@ -290,6 +293,8 @@ def _check(config: Config) -> None:
         problems.append("train.self_seed_fraction must be within [0, 1]")
     if not t.lambda_speed >= 0:  # also rejects NaN
         problems.append("train.lambda_speed must be 0 (off) or positive")
+    if not t.lambda_seam >= 0:
+        problems.append("train.lambda_seam must be 0 (off) or positive")
     if not t.speed_rest_s >= 0:
         problems.append("train.speed_rest_s must be 0 (off) or positive")
     if not 1 <= t.speed_position_bins <= m.chunk_frames - 3:

@@ -16,6 +16,11 @@ head top), on a log scale and within each group of frames (voiced speech, the re
 and the reals of a batch share their audio, so each group holds as many frames of both; sorting
 each side pairs them quantile by quantile. It tells the generator how often the corpus holds
 still, which a critic of short windows barely sees.
+
+The seam loss (not in the paper; `train.lambda_seam`, 0 by default) compares the fakes'
+accelerations around the first generated frames with the reals', dimension by dimension: the
+generator copies its seed (the continuity loss) and then turns to its own motion, and without
+it that turn was a jerk no critic of whole windows removed.
 """
 
 from __future__ import annotations
@@ -125,6 +130,23 @@ def speed_distribution_loss(
         real_sorted = torch.sort(real_log[mask]).values
         distances.append((fake_sorted - real_sorted).abs().mean())
     return torch.stack(distances).mean()
+
+
+def seam_loss(fake: torch.Tensor, real: torch.Tensor, seed_frames: int) -> torch.Tensor:
+    """How unlike the reals' the fakes' accelerations are where a chunk's own motion takes over
+    from its seed: for each dimension, the 1-D Wasserstein-1 distance between fake and real
+    second differences (B, frames, dims) centred on frames `seed_frames - 1` to
+    `seed_frames + 1`, pooled over the batch and those frames; summed over the dimensions, so
+    it is on the continuity loss's scale (one chunk, not one number)."""
+    frames = slice(seed_frames - 2, seed_frames + 1)  # second difference j is centred on j + 1
+
+    def accelerations(x: torch.Tensor) -> torch.Tensor:
+        second = x[:, 2:] - 2.0 * x[:, 1:-1] + x[:, :-2]
+        return second[:, frames].reshape(-1, x.shape[-1])
+
+    fake_sorted = torch.sort(accelerations(fake), dim=0).values
+    real_sorted = torch.sort(accelerations(real), dim=0).values
+    return (fake_sorted - real_sorted).abs().mean(dim=0).sum()
 
 
 def live_consistency_loss(

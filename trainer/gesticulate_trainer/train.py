@@ -573,6 +573,10 @@ class Trainer:
             speed = self._speed_frames.loss(fake, real, audio, rest if t.speed_rest_s > 0 else None)
             loss_g = loss_g + t.lambda_speed * speed
             out["speed"] = speed.item()
+        if t.lambda_seam > 0:
+            seam = losses.seam_loss(fake, real, s)
+            loss_g = loss_g + t.lambda_seam * seam
+            out["seam"] = seam.item()
         if t.lambda_live > 0:
             live = self._live_consistency(audio, z, seed, fake)
             loss_g = loss_g + t.lambda_live * live

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import pytest
 import torch
 import torch.nn.functional as F  # noqa: N812
 
@@ -175,3 +176,20 @@ def test_live_consistency_loss_is_the_mean_absolute_difference_over_shown_frames
     loss = losses.live_consistency_loss(full, live, shown)
     expected = (2 * 3 * 0.5 + 3 * 1.0) / (5 * 3)
     torch.testing.assert_close(loss, torch.tensor(expected))
+
+
+def test_seam_loss_sees_a_jerk_after_the_seed_and_nothing_else():
+    """Zero for identical motion and for differences away from the seam; a jump into the
+    first generated frame costs, per dimension, the change of acceleration it makes."""
+    torch.manual_seed(0)
+    real = torch.randn(32, 34, 3).cumsum(dim=1) * 0.1
+    assert losses.seam_loss(real, real, 4).item() == pytest.approx(0.0, abs=1e-7)
+    late = real.clone()
+    late[:, 20:] += 1.0  # a jump far from the seam
+    assert losses.seam_loss(late, real, 4).item() == pytest.approx(0.0, abs=1e-6)
+    jump = real.clone()
+    jump[:, 4:, 0] += 1.0  # frame 4 leaps by 1 in dimension 0
+    loss = losses.seam_loss(jump, real, 4).item()
+    # Second differences centred on frames 3 and 4 move by +1 and -1, the one on 5 not at all:
+    # the sorted distance of dimension 0 is at most 2/3 and the others add nothing.
+    assert 0.3 < loss <= 2.0 / 3.0 + 1e-6

@@ -426,6 +426,16 @@ def test_the_speed_distribution_loss_joins_the_generator_step_when_weighted(data
     assert out["loss_generator"] == pytest.approx(expected, rel=1e-5)
 
 
+def test_the_seam_loss_joins_the_generator_step_when_weighted(dataset, tmp_path):
+    """train.lambda_seam > 0 adds the seam loss (logged as "seam") to the generator's loss."""
+    out = Trainer(
+        tiny_config(dataset, "train.lambda_seam=2.0"), tmp_path, progress=False
+    ).train_step()
+    assert np.isfinite(out["seam"]) and out["seam"] > 0
+    expected = out["adversarial"] + out["continuity"] + 2.0 * out["seam"]
+    assert out["loss_generator"] == pytest.approx(expected, rel=1e-5)
+
+
 def test_speed_position_bins_give_the_seam_a_group_of_its_own(dataset, tmp_path):
     """With train.speed_position_bins = 4 the two steps after the seed are one group and the
     other steps three runs in window order; a fake that differs from the real only by a jerk at
