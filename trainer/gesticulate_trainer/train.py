@@ -155,7 +155,7 @@ def rest_mask(split: Split, rest_frames: int) -> np.ndarray:
         a, b = int(split.offsets[i]), int(split.offsets[i + 1])
         speech = analyse(split.audio[a:b]).speech
         last = np.where(speech, np.arange(b - a), -1)
-        last = np.maximum.accumulate(last) if len(last) else last
+        last = np.maximum.accumulate(last)
         out[a:b] = (last < 0) | (np.arange(b - a) - last >= rest_frames)
     return out
 
@@ -481,7 +481,8 @@ class Trainer:
         frames, s = m.chunk_frames, m.seed_frames
 
         def last_chunk(x: torch.Tensor) -> torch.Tensor:
-            return torch.where(first[:, None, None], x[:, :frames], x[:, self.hop :])
+            keep_start = first.view(-1, *([1] * (x.dim() - 1)))
+            return torch.where(keep_start, x[:, :frames], x[:, self.hop :])
 
         cur_audio, real = last_chunk(audio), last_chunk(motion)
         seed = seed_poses(real, first, s)
@@ -496,8 +497,7 @@ class Trainer:
                     seed_poses(motion[own, :frames], torch.zeros_like(first[own]), s),
                 )
             seed[own, :s] = previous[:, self.hop :]
-        cur_rest = torch.where(first[:, None], rest[:, :frames], rest[:, self.hop :])
-        return cur_audio, real, first, seed, cur_rest
+        return cur_audio, real, first, seed, last_chunk(rest)
 
     def _live_consistency(
         self, audio: torch.Tensor, z: torch.Tensor, seed: torch.Tensor, fake: torch.Tensor
@@ -570,7 +570,8 @@ class Trainer:
         continuity = losses.continuity_loss(fake, seed, s, mask=~first)
         loss_g = adversarial + t.lambda_continuity * continuity
         if t.lambda_speed > 0:
-            speed = self._speed_frames.loss(fake, real, audio, rest if t.speed_rest_s > 0 else None)
+            # `rest` is all false unless train.speed_rest_s is set (rest_mask).
+            speed = self._speed_frames.loss(fake, real, audio, rest)
             loss_g = loss_g + t.lambda_speed * speed
             out["speed"] = speed.item()
         if t.lambda_seam > 0:

@@ -108,6 +108,7 @@ def evaluation_summary(results: dict) -> dict:
         "speed_hist_tv",
         "gesture_class_tv",
     )
+    fair_only = ("still_silence", "median_speed_voiced_cm_s", "gesture_class_tv")
 
     def pair(value: dict) -> list[float]:
         return [round(value["mean"], 4), round(value["sem"], 4)]
@@ -129,7 +130,6 @@ def evaluation_summary(results: dict) -> dict:
         }
         if "gap_fixed" in m:
             entry["gap_fixed"] = {s: round(v, 3) for s, v in m["gap_fixed"].items()}
-            fair_only = ("still_silence", "median_speed_voiced_cm_s", "gesture_class_tv")
             entry.update({k: pair(m[k]) for k in fair_only if k in m})
         out["models"][label] = entry
     return out
