@@ -13,14 +13,11 @@ import { fileURLToPath } from 'node:url';
 
 /// Largest allowed difference from the reference, in normalised units, per element.
 const REFERENCE_TOLERANCE = 1e-5;
-/// The same over a 70-chunk chain, where each chunk's seed poses are the previous output: the
-/// chain carries last-bit differences on (two f32 summation orders, and in wasm the
-/// reference's `exp` and `tanh` from Rust's own maths library) as far as the model's own
-/// sensitivity takes them, natively too (`gesticulate bench precision` with the bundled model:
-/// on 8 random 70-chunk chains the native fast path ends 1.2e-5 to 1.05e-4 from the reference,
-/// and the reference 7.2e-6 to 7.7e-5 from itself when one input value moves by one ulp). The
-/// native test holds chains to the same bound. Single chunks stay within 1e-5.
-const SEQUENCE_TOLERANCE = 3e-4;
+/// The same per chunk along a 70-chunk chain, each chunk against the reference on the same
+/// seed (the fast chain's previous output): on the model's own poses the recurrence is less
+/// damped than on random seeds (see CHAIN_CHUNK_TOLERANCE in
+/// crates/gesture-model/tests/fast_matches_reference.rs, the same bound natively).
+const CHAIN_CHUNK_TOLERANCE = 5e-5;
 
 const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..', '..');
 const PKG = process.env.BENCH_WASM_PKG || path.join(ROOT, 'target', 'bench-wasm-pkg');
@@ -32,7 +29,7 @@ test('fast_matches_reference in wasm with simd128', () => {
   assert.equal(report.backend, 'wasm simd128', 'the wasm build should run the simd128 kernels');
   for (const key of ['golden', 'batch_1', 'batch_3', 'batch_16', 'sequence_70']) {
     assert.ok(Number.isFinite(report[key]), `${key} missing`);
-    const bound = key === 'sequence_70' ? SEQUENCE_TOLERANCE : REFERENCE_TOLERANCE;
+    const bound = key === 'sequence_70' ? CHAIN_CHUNK_TOLERANCE : REFERENCE_TOLERANCE;
     assert.ok(report[key] <= bound, `${key}: ${report[key]} from the reference`);
   }
   const ms = wasm.time_fast_generator(false, 1, 3, 5, () => performance.now());

@@ -1,5 +1,5 @@
-//! `gesticulate bench precision`: a short run reports the fast path's and the one-ulp
-//! baseline's differences as finite, small numbers, and bad counts are refused.
+//! `gesticulate bench precision`: a short run reports the fast path's, the one-ulp baseline's
+//! and the chunk-by-chunk differences as finite, small numbers, and bad counts are refused.
 
 mod support;
 
@@ -34,6 +34,14 @@ fn precision_bench_reports_both_differences() {
         "fast path {fast} from the reference"
     );
     assert!((0.0..1e-4).contains(&ulp), "one-ulp baseline {ulp}");
+    // Chunk by chunk on the same seeds the fast path stays near single chunks' 1e-5.
+    let per_chunk = report["fast_chunk_by_chunk_max"]
+        .as_f64()
+        .expect("fast_chunk_by_chunk_max");
+    assert!(
+        (0.0..=5e-5).contains(&per_chunk),
+        "chunk by chunk {per_chunk}"
+    );
     assert_eq!(report["sequences"].as_array().map(Vec::len), Some(1));
 }
 

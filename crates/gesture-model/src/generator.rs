@@ -81,6 +81,33 @@ pub fn next_seed(out: &[f32], seed: &mut [f32], seed_frames: usize) {
     seed[..out.len() - start].copy_from_slice(&out[start..]);
 }
 
+/// The inputs the chunks of a sequence were given in a run that produced `outputs`: chunk 0
+/// seeded with `first_seed`, chunk `k > 0` with [`next_seed`] of output `k - 1`, as
+/// [`ChunkGenerator::generate_sequence`] chains them. Another generator run on these inputs
+/// chunk by chunk computes the same sequence without inheriting the first run's rounding
+/// through the chain, so two implementations can be compared per chunk.
+pub fn chained_inputs(
+    first_seed: &[f32],
+    chunks: &[SequenceChunk],
+    outputs: &[Vec<f32>],
+    seed_frames: usize,
+) -> Vec<ChunkInput> {
+    let mut seed = first_seed.to_vec();
+    chunks
+        .iter()
+        .zip(outputs)
+        .map(|(chunk, out)| {
+            let input = ChunkInput {
+                audio: chunk.audio.clone(),
+                z: chunk.z.clone(),
+                seed: seed.clone(),
+            };
+            next_seed(out, &mut seed, seed_frames);
+            input
+        })
+        .collect()
+}
+
 /// The largest elementwise difference between two generators' outputs for the same inputs
 /// (normalised units); infinite when their shapes differ, so a comparison never passes by
 /// comparing less.

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use gesture_model::fast::simd::Backend;
-use gesture_model::generator::max_abs_difference;
+use gesture_model::generator::{chained_inputs, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model};
@@ -13,14 +13,15 @@ use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Mod
 const REFERENCE_TOLERANCE: f32 = 1e-5;
 /// Largest allowed difference from PyTorch (the golden outputs), as for the reference.
 const GOLDEN_TOLERANCE: f32 = 1e-4;
-/// Largest allowed difference over a 70-chunk chain, where each chunk's seed poses are the
-/// previous chunk's output: the chain carries the last-bit differences of two summation orders
-/// on, as far as the model's own sensitivity takes them. `gesticulate bench precision` with the
-/// bundled model, on 8 random 70-chunk chains: the fast path ends 1.2e-5 to 1.05e-4 from the
-/// reference, and the reference 7.2e-6 to 7.7e-5 from itself when one value of its first seed
-/// moves by one ulp. A chain that hands on wrong seeds is orders of magnitude further off
+/// Largest allowed difference per chunk along a 70-chunk chain, each chunk compared with the
+/// reference on the same inputs (its seed the fast chain's previous output). The chain's seeds
+/// are the model's own poses, where its 34-step recurrence is less damped than on random
+/// seeds: the two implementations' last-bit differences (GRU-1's input sum split by columns,
+/// `exp` and `tanh` by polynomial against the maths library's) reach 1.45e-5 on this sequence
+/// with the bundled model and 2.0e-5 with a later candidate (`gesticulate bench precision`'s
+/// chunk-by-chunk figure). Handing a chunk a wrong seed costs orders of magnitude more
 /// (checked below).
-const CHAIN_TOLERANCE: f32 = 3e-4;
+const CHAIN_CHUNK_TOLERANCE: f32 = 5e-5;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -139,28 +140,33 @@ fn fast_matches_reference_on_the_golden_inputs() {
 
 #[test]
 fn fast_matches_reference_over_a_70_chunk_sequence() {
+    // Each chunk of the fast path's chain against the reference given the same inputs, its
+    // seed the fast path's previous output. Compared whole, the two chains part by as much
+    // as the model amplifies the last-bit differences of two summation orders, which
+    // depends on the model, not on either implementation (`gesticulate bench precision`
+    // measures it beside the reference's own one-ulp sensitivity).
     let model = Model::bundled().expect("bundled model loads");
     let a = model.manifest.architecture;
     let (first_seed, chunks) = random_sequence(&a, 70, 100, 7);
-    let want = CpuGenerator::new(model.weights.clone())
-        .generate_sequence(&first_seed, &chunks, a.seed_frames)
-        .expect("valid sequence");
+    let mut reference = CpuGenerator::new(model.weights.clone());
     for backend in Backend::available() {
         let mut fast =
             FastGenerator::with_backend(&model.weights, 1, backend).expect("backend available");
         let got = fast
             .generate_sequence(&first_seed, &chunks, a.seed_frames)
             .expect("valid sequence");
+        let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
+        let want = reference.generate(&inputs).expect("valid chunks");
         let diff = max_abs_difference(&got, &want);
         eprintln!("70-chunk sequence on {}: {diff:e}", backend.name());
         assert!(
-            diff <= CHAIN_TOLERANCE,
+            diff <= CHAIN_CHUNK_TOLERANCE,
             "{}: {diff} over the sequence",
             backend.name()
         );
     }
-    // The bound still tells a chain from chunks that are not chained: every chunk seeded with
-    // the first seed instead of its predecessor's output.
+    // The comparison sees the chain: every chunk seeded with the first seed instead of its
+    // predecessor's output is far off.
     let unchained: Vec<ChunkInput> = chunks
         .iter()
         .map(|c| ChunkInput {
@@ -170,10 +176,13 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
         })
         .collect();
     let mut fast = FastGenerator::new(&model.weights, 1).expect("fast generator");
+    let chained = fast
+        .generate_sequence(&first_seed, &chunks, a.seed_frames)
+        .expect("valid sequence");
     let wrong = fast.generate(&unchained).expect("valid chunks");
-    let off = max_abs_difference(&wrong, &want);
+    let off = max_abs_difference(&wrong, &chained);
     assert!(
-        off > 100.0 * CHAIN_TOLERANCE,
+        off > 1000.0 * CHAIN_CHUNK_TOLERANCE,
         "unchained chunks only {off} off"
     );
 }

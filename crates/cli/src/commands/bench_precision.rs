@@ -6,12 +6,14 @@
 //! (the fast path's blocked products against the reference's plain dot products) differ by a
 //! few ulps per chunk; what a chain makes of that is a property of the model, not of either
 //! implementation. The baseline measures it on the reference alone: the same sequence with one
-//! value of the first seed moved by one ulp.
+//! value of the first seed moved by one ulp. The fast path's own error is the third figure:
+//! each chunk of its chain against the reference run on the same inputs (the fast chain's
+//! seeds), which no chain amplifies.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use gesture_model::fast::simd::Backend;
-use gesture_model::generator::max_abs_difference;
+use gesture_model::generator::{chained_inputs, max_abs_difference};
 use gesture_model::noise::random_sequence;
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator};
 
@@ -37,8 +39,11 @@ pub struct BenchPrecisionArgs {
 /// One sequence's figures.
 struct Row {
     salt: u64,
-    /// Per backend: the largest difference from the reference over the sequence.
+    /// Per backend: the largest difference from the reference's chain over the sequence.
     fast: Vec<(Backend, f32)>,
+    /// Per backend: the largest difference, chunk by chunk, from the reference on the fast
+    /// chain's own inputs.
+    per_chunk: Vec<(Backend, f32)>,
     /// The reference against itself with one ulp more in the first seed's first value.
     one_ulp: f32,
 }
@@ -68,11 +73,16 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         let mut row = Row {
             salt,
             fast: Vec::new(),
+            per_chunk: Vec::new(),
             one_ulp: max_abs_difference(&moved, &want),
         };
         for (backend, generator) in &mut fast {
             let got = generator.generate_sequence(&first_seed, &chunks, a.seed_frames)?;
             row.fast.push((*backend, max_abs_difference(&got, &want)));
+            let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
+            let same_seeds = reference.generate(&inputs)?;
+            row.per_chunk
+                .push((*backend, max_abs_difference(&got, &same_seeds)));
         }
         if !args.json {
             let fast_text: Vec<String> = row
@@ -80,10 +90,17 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
                 .iter()
                 .map(|(b, d)| format!("{} {d:.2e}", b.name()))
                 .collect();
+            let chunk_text: Vec<String> = row
+                .per_chunk
+                .iter()
+                .map(|(b, d)| format!("{} {d:.2e}", b.name()))
+                .collect();
             eprintln!(
-                "  sequence {k} (salt {salt}): fast {} | reference, one ulp moved {:.2e}",
+                "  sequence {k} (salt {salt}): fast {} | reference, one ulp moved {:.2e} | \
+                 fast chunk by chunk {}",
                 fast_text.join(", "),
-                row.one_ulp
+                row.one_ulp,
+                chunk_text.join(", ")
             );
         }
         rows.push(row);
@@ -93,6 +110,10 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         .flat_map(|r| r.fast.iter().map(|(_, d)| *d))
         .fold(0.0f32, f32::max);
     let worst_ulp = rows.iter().map(|r| r.one_ulp).fold(0.0f32, f32::max);
+    let worst_chunk = rows
+        .iter()
+        .flat_map(|r| r.per_chunk.iter().map(|(_, d)| *d))
+        .fold(0.0f32, f32::max);
     let over = |limit: f32| {
         rows.iter()
             .filter(|r| r.fast.iter().any(|(_, d)| *d > limit))
@@ -102,11 +123,19 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         let sequences: Vec<serde_json::Value> = rows
             .iter()
             .map(|r| {
-                let mut fast = serde_json::Map::new();
-                for (b, d) in &r.fast {
-                    fast.insert(b.name().to_string(), serde_json::json!(d));
-                }
-                serde_json::json!({"salt": r.salt, "fast": fast, "reference_one_ulp": r.one_ulp})
+                let by_backend = |figures: &[(Backend, f32)]| {
+                    let mut map = serde_json::Map::new();
+                    for (b, d) in figures {
+                        map.insert(b.name().to_string(), serde_json::json!(d));
+                    }
+                    map
+                };
+                serde_json::json!({
+                    "salt": r.salt,
+                    "fast": by_backend(&r.fast),
+                    "fast_chunk_by_chunk": by_backend(&r.per_chunk),
+                    "reference_one_ulp": r.one_ulp,
+                })
             })
             .collect();
         let out = serde_json::json!({
@@ -114,6 +143,7 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
             "sequences": sequences,
             "fast_max": worst_fast,
             "reference_one_ulp_max": worst_ulp,
+            "fast_chunk_by_chunk_max": worst_chunk,
             "sequences_over_1e-5": over(1e-5),
         });
         println!("{out}");
@@ -124,6 +154,7 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         );
         println!("  fast CPU path against the reference:     {worst_fast:.2e} (worst sequence)");
         println!("  reference against itself, one ulp moved: {worst_ulp:.2e} (worst sequence)");
+        println!("  fast path chunk by chunk, same seeds:    {worst_chunk:.2e} (worst sequence)");
         println!(
             "  sequences where the fast path is beyond 1e-5: {} of {}",
             over(1e-5),
