@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{GpuGenerator, SEQUENCE_SEGMENT_CHUNKS};
-use gesture_model::generator::max_abs_difference;
+use gesture_model::generator::{chained_inputs, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
 use gesture_model::{ChunkGenerator, CpuGenerator, Model, SequenceChunk};
@@ -201,7 +201,10 @@ fn sequence(model: &Model, count: usize) -> Vec<SequenceChunk> {
         .collect()
 }
 
-/// `run_sequence` against the CPU reference run chunk by chunk (the trait's default chain).
+/// `run_sequence` against the CPU reference chunk by chunk, each chunk given the seed the
+/// GPU chain handed it (its previous output). Compared whole, two chains part by as much as
+/// the model amplifies their last-bit differences over the chain, which depends on the
+/// model, not on either implementation (see `gesticulate bench precision`).
 fn check_sequence_against_reference(model: &Model, count: usize, seeded: bool) {
     let Some(gpu) = device() else { return };
     let a = model.manifest.architecture;
@@ -211,13 +214,13 @@ fn check_sequence_against_reference(model: &Model, count: usize, seeded: bool) {
         first_seed[..n].copy_from_slice(&chunk_noise(600, 0, n));
     }
     let chunks = sequence(model, count);
-    let mut cpu = CpuGenerator::new(model.weights.clone());
-    let want = cpu
-        .generate_sequence(&first_seed, &chunks, a.seed_frames)
-        .expect("valid");
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 1).expect("supported");
     let got = generator.run_sequence(&first_seed, &chunks).expect("runs");
+    let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
+    let want = CpuGenerator::new(model.weights.clone())
+        .generate(&inputs)
+        .expect("valid");
     let diff = max_abs_difference(&got, &want);
     eprintln!("sequence of {count} (seeded {seeded}): max |GPU - CPU| = {diff:e}");
     assert!(
