@@ -34,7 +34,7 @@ fn precision_bench_reports_both_differences() {
         "fast path {fast} from the reference"
     );
     assert!((0.0..1e-4).contains(&ulp), "one-ulp baseline {ulp}");
-    // Chunk by chunk on the same seeds the fast path stays near single chunks' 1e-5.
+    // Chunk by chunk on the same seeds the fast path stays near single chunks' bound.
     let per_chunk = report["fast_chunk_by_chunk_max"]
         .as_f64()
         .expect("fast_chunk_by_chunk_max");

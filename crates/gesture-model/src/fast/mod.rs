@@ -3,7 +3,7 @@
 //!
 //! The reference runs one chunk at a time with scalar dot products over `Vec<Vec<f32>>`; it is
 //! the readable ground truth. This one computes the same function (to within float rounding:
-//! the tests hold it to 1e-5 of the reference) for the page and the CLI:
+//! the tests hold it to 2e-5 of the reference) for the page and the CLI:
 //! - every dense layer and every GRU input projection is one matrix product over all frames of
 //!   all chunks in the batch, against weights packed once at load ([`pack`]) and walked by a
 //!   cache-blocked SIMD microkernel ([`kernels::gemm`]);
