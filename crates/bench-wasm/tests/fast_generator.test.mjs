@@ -11,10 +11,12 @@ import { createRequire } from 'node:module';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
-/// Largest allowed difference from the reference, in normalised units, per element (see
-/// REFERENCE_TOLERANCE in crates/gesture-model/tests/fast_matches_reference.rs, the same bound
-/// natively: how far a chunk carries the two implementations' rounding depends on the model).
-const REFERENCE_TOLERANCE = 2e-5;
+/// Largest allowed difference from the reference, in normalised units, per element. Natively
+/// the bound is 2e-5 (REFERENCE_TOLERANCE in crates/gesture-model/tests/fast_matches_reference.rs:
+/// how far a chunk carries the two implementations' rounding depends on the model); in wasm the
+/// reference's `exp` and `tanh` come from Rust's own maths library, and the bundled model's
+/// worst of the 16 random chunks is 2.2e-5 from the fast path (natively 1.67e-5).
+const REFERENCE_TOLERANCE = 3e-5;
 /// The same per chunk along a 70-chunk chain, each chunk against the reference on the same
 /// seed (the fast chain's previous output): on the model's own poses the recurrence is less
 /// damped than on random seeds (see CHAIN_CHUNK_TOLERANCE in
