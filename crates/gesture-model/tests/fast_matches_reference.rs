@@ -154,6 +154,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
     let a = model.manifest.architecture;
     let (first_seed, chunks) = random_sequence(&a, 70, 100, 7);
     let mut reference = CpuGenerator::new(model.weights.clone());
+    let mut chained = Vec::new();
     for backend in Backend::available() {
         let mut fast =
             FastGenerator::with_backend(&model.weights, 1, backend).expect("backend available");
@@ -169,6 +170,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
             "{}: {diff} over the sequence",
             backend.name()
         );
+        chained = got;
     }
     // The comparison sees the chain: every chunk seeded with the first seed instead of its
     // predecessor's output is far off.
@@ -180,11 +182,7 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
             seed: first_seed.clone(),
         })
         .collect();
-    let mut fast = FastGenerator::new(&model.weights, 1).expect("fast generator");
-    let chained = fast
-        .generate_sequence(&first_seed, &chunks, a.seed_frames)
-        .expect("valid sequence");
-    let wrong = fast.generate(&unchained).expect("valid chunks");
+    let wrong = reference.generate(&unchained).expect("valid chunks");
     let off = max_abs_difference(&wrong, &chained);
     assert!(
         off > 1000.0 * CHAIN_CHUNK_TOLERANCE,

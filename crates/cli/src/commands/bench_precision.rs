@@ -85,22 +85,19 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
                 .push((*backend, max_abs_difference(&got, &same_seeds)));
         }
         if !args.json {
-            let fast_text: Vec<String> = row
-                .fast
-                .iter()
-                .map(|(b, d)| format!("{} {d:.2e}", b.name()))
-                .collect();
-            let chunk_text: Vec<String> = row
-                .per_chunk
-                .iter()
-                .map(|(b, d)| format!("{} {d:.2e}", b.name()))
-                .collect();
+            let text = |figures: &[(Backend, f32)]| {
+                figures
+                    .iter()
+                    .map(|(b, d)| format!("{} {d:.2e}", b.name()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
             eprintln!(
                 "  sequence {k} (salt {salt}): fast {} | reference, one ulp moved {:.2e} | \
                  fast chunk by chunk {}",
-                fast_text.join(", "),
+                text(&row.fast),
                 row.one_ulp,
-                chunk_text.join(", ")
+                text(&row.per_chunk)
             );
         }
         rows.push(row);
@@ -120,16 +117,16 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
             .count()
     };
     if args.json {
+        let by_backend =
+            |figures: &[(Backend, f32)]| -> serde_json::Map<String, serde_json::Value> {
+                figures
+                    .iter()
+                    .map(|(b, d)| (b.name().to_string(), serde_json::json!(d)))
+                    .collect()
+            };
         let sequences: Vec<serde_json::Value> = rows
             .iter()
             .map(|r| {
-                let by_backend = |figures: &[(Backend, f32)]| {
-                    let mut map = serde_json::Map::new();
-                    for (b, d) in figures {
-                        map.insert(b.name().to_string(), serde_json::json!(d));
-                    }
-                    map
-                };
                 serde_json::json!({
                     "salt": r.salt,
                     "fast": by_backend(&r.fast),
