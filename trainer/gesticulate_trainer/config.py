@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from gesticulate_trainer.features import MODEL_FEATURE_NAMES
-from gesticulate_trainer.model import CriticConfig, GeneratorConfig
+from gesticulate_trainer.model import OVERLAPS, CriticConfig, GeneratorConfig
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
 
@@ -247,6 +247,7 @@ def _check(config: Config) -> None:
         ("train.fake_mode", t.fake_mode, FAKE_MODES),
         ("train.gp_forward", t.gp_forward, GP_FORWARDS),
         ("eval.reference", e.reference, REFERENCES),
+        ("model.overlap", m.overlap, OVERLAPS),
     ):
         if value not in allowed:
             problems.append(f"{key} must be one of {allowed}, not {value!r}")

@@ -132,6 +132,7 @@ def manifest_dict(
             "chunk_frames": config.chunk_frames,
             "seed_frames": config.seed_frames,
             "hop_frames": config.chunk_frames - config.seed_frames,
+            "overlap": config.overlap,
         },
         "architecture": config.to_dict(),
         "provenance": {
@@ -218,7 +219,8 @@ def load_exported(manifest_path: Path) -> tuple[Generator, dict[str, Any]]:
     from safetensors.torch import load_file
 
     manifest = json.loads(manifest_path.read_text())
-    config = GeneratorConfig(**manifest["architecture"])
+    overlap = manifest["chunk"].get("overlap", "crossfade")
+    config = GeneratorConfig(**manifest["architecture"], overlap=overlap)
     weights = load_file(str(manifest_path.parent / manifest["weights_file"]))
     model = Generator(config)
     model.load_state_dict({k: v.to(torch.float32) for k, v in weights.items()})

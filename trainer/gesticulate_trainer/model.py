@@ -16,6 +16,10 @@ from torch import nn
 LEAKY_SLOPE = 0.2
 
 
+# `GeneratorConfig.overlap`: how synthesis shows the frames where two chunks overlap.
+OVERLAPS = ("crossfade", "seed")
+
+
 @dataclass(frozen=True)
 class GeneratorConfig:
     """Architecture of the generator; `asdict` of it goes into the manifest."""
@@ -32,13 +36,22 @@ class GeneratorConfig:
     gru_hidden: int = 256
     out_hidden: int = 128
     dropout: float = 0.2
+    # How synthesis shows the `seed_frames` frames where a chunk overlaps the one before:
+    # "crossfade" blends the previous chunk's tail into this chunk's own frames (docs/DESIGN.md
+    # 5); "seed" shows the previous chunk's tail itself, i.e. this chunk's seed, so the model
+    # must continue from its seed exactly (training then judges fakes with their seed frames
+    # replaced by the seed). Not part of the weights: the manifest's `chunk.overlap`.
+    overlap: str = "crossfade"
 
     @property
     def gru_input(self) -> int:
         return self.audio_out + self.noise_out + self.pose_dim
 
     def to_dict(self) -> dict[str, int | float]:
-        return asdict(self)
+        """The manifest's `architecture` (the widths; `overlap` goes into its `chunk`)."""
+        out = asdict(self)
+        del out["overlap"]
+        return out
 
 
 def _mlp2(d_in: int, d_hidden: int, d_out: int) -> nn.Sequential:

@@ -2,7 +2,8 @@
 
 docs/DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
 (all zero for chunk 0); the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
-on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s). One noise vector
+on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s), or, for a model
+trained with `overlap = "seed"`, are the previous chunk's own frames (weight 1). One noise vector
 per chunk. Several sequences are synthesised together, chunk by chunk, as one batch.
 
 Everything here is in normalised units; callers (de)normalise with the dataset statistics.
@@ -26,9 +27,23 @@ def chunk_count(frames: int, chunk_frames: int, seed_frames: int) -> int:
     return max(1, math.ceil((frames - seed_frames) / hop))
 
 
-def crossfade_weights(seed_frames: int) -> np.ndarray:
-    """Weight of the previous chunk on each overlapping frame: 0.8, 0.6, 0.4, 0.2 for 4."""
+def crossfade_weights(seed_frames: int, overlap: str = "crossfade") -> np.ndarray:
+    """Weight of the previous chunk on each overlapping frame: 0.8, 0.6, 0.4, 0.2 for 4 with
+    "crossfade", all 1 with "seed" (`GeneratorConfig.overlap`)."""
+    if overlap == "seed":
+        return np.ones(seed_frames)
     return (seed_frames - np.arange(seed_frames)) / (seed_frames + 1.0)
+
+
+def with_seed_frames(
+    fake: torch.Tensor, seed: torch.Tensor, first: torch.Tensor, seed_frames: int
+) -> torch.Tensor:
+    """(B, T, D) chunks as synthesis shows them with `overlap = "seed"`: the first
+    `seed_frames` frames of each chunk but a first one (`first`, (B,) bool) are its seed."""
+    keep = torch.zeros_like(fake[:1, :, :1], dtype=torch.bool)
+    keep[:, :seed_frames] = True
+    keep = keep & ~first.view(-1, 1, 1)
+    return torch.where(keep, seed, fake)
 
 
 @torch.no_grad()
@@ -71,7 +86,9 @@ def synthesize(
         seed = torch.zeros_like(seed)
         seed[:, :s] = out[:, -s:]
     generator.train(was_training)
-    w = torch.tensor(crossfade_weights(s), dtype=torch.float32, device=device)[None, :, None]
+    w = torch.tensor(crossfade_weights(s, c.overlap), dtype=torch.float32, device=device)[
+        None, :, None
+    ]
     motion = torch.zeros(batch, most * hop + s, c.pose_dim, device=device)
     motion[:, :t] = chunks[0]
     for k in range(1, most):

@@ -55,6 +55,7 @@ from gesticulate_trainer.export import load_exported
 from gesticulate_trainer.model import Critic, Generator, parameter_count
 from gesticulate_trainer.skeleton import FPS
 from gesticulate_trainer.synth.prosody import analyse
+from gesticulate_trainer.synthesis import with_seed_frames
 
 
 class TrainError(ValueError):
@@ -267,8 +268,10 @@ def init_from_export(
         exported, manifest = load_exported(manifest_path)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise TrainError(f"train.init_generator: cannot read {manifest_path}: {error}") from error
-    # Dropout is a training choice, not a shape: a fine-tuning run may change it.
-    if replace(exported.config, dropout=generator.config.dropout) != generator.config:
+    # Dropout and the overlap are training choices, not shapes: a fine-tuning run may change
+    # them.
+    own = generator.config
+    if replace(exported.config, dropout=own.dropout, overlap=own.overlap) != own:
         raise TrainError(
             f"train.init_generator: {manifest_path} has architecture {exported.config}, "
             f"this run's model section gives {generator.config}"
@@ -500,7 +503,12 @@ class Trainer:
         return cur_audio, real, first, seed, last_chunk(rest)
 
     def _live_consistency(
-        self, audio: torch.Tensor, z: torch.Tensor, seed: torch.Tensor, fake: torch.Tensor
+        self,
+        audio: torch.Tensor,
+        z: torch.Tensor,
+        seed: torch.Tensor,
+        first: torch.Tensor,
+        fake: torch.Tensor,
     ) -> torch.Tensor:
         """The live-consistency loss of this step's fakes: each window is also generated with
         only its first `heard` frames of audio (a random count per window, the rest at the
@@ -513,8 +521,15 @@ class Trainer:
         )
         index = torch.arange(frames, device=audio.device)[None, :]
         cut = torch.where((index < heard[:, None])[..., None], audio, torch.zeros_like(audio))
-        live = self.g_model(cut, z, seed)
+        live = self._shown(self.g_model(cut, z, seed), seed, first)
         return losses.live_consistency_loss(fake, live, index < (heard - lookahead)[:, None])
+
+    def _shown(self, fake: torch.Tensor, seed: torch.Tensor, first: torch.Tensor) -> torch.Tensor:
+        """Generated windows as synthesis shows them (`model.overlap`)."""
+        m = self.config.model
+        if m.overlap != "seed":
+            return fake
+        return with_seed_frames(fake, seed, first, m.seed_frames)
 
     def _noise(self, batch: int) -> torch.Tensor:
         return torch.randn(batch, self.config.model.noise_dim, generator=self.noise).to(self.device)
@@ -536,7 +551,9 @@ class Trainer:
                     i - warmup if i >= warmup else t.n_critic + i
                 )
                 with torch.no_grad():
-                    fake = self.g_model(audio, self._noise(len(real)), seed)
+                    fake = self._shown(
+                        self.g_model(audio, self._noise(len(real)), seed), seed, first
+                    )
                 alpha = losses.interpolation_alpha(len(real), t.gp_alpha, self.noise, self.device)
                 c = losses.critic_losses(
                     self.c_model,
@@ -558,16 +575,20 @@ class Trainer:
             )
             self.critic.requires_grad_(False)
             z = self._noise(len(real))
-            fake = self.g_model(audio, z, seed)
+            raw = self.g_model(audio, z, seed)
+            fake = self._shown(raw, seed, first)
             # The bare critic, not its DDP wrapper: no critic gradients to reduce here.
             adversarial = losses.generator_adversarial_loss(self.critic(audio, fake))
             self.critic.requires_grad_(True)
         else:
             audio, real, first, seed, rest = self._batch(0)
             z = torch.zeros(len(real), self.config.model.noise_dim, device=self.device)
-            fake = self.g_model(audio, z, seed)
+            raw = self.g_model(audio, z, seed)
+            fake = self._shown(raw, seed, first)
             adversarial = losses.reconstruction_loss(fake, real, t.objective)
-        continuity = losses.continuity_loss(fake, seed, s, mask=~first)
+        # On the generator's own seed frames: with overlap = "seed" they are not shown, but
+        # keeping them on the seed keeps the recurrence's start where the seed is.
+        continuity = losses.continuity_loss(raw, seed, s, mask=~first)
         loss_g = adversarial + t.lambda_continuity * continuity
         if t.lambda_speed > 0:
             # `rest` is all false unless train.speed_rest_s is set (rest_mask).
@@ -579,7 +600,7 @@ class Trainer:
             loss_g = loss_g + t.lambda_seam * seam
             out["seam"] = seam.item()
         if t.lambda_live > 0:
-            live = self._live_consistency(audio, z, seed, fake)
+            live = self._live_consistency(audio, z, seed, first, fake)
             loss_g = loss_g + t.lambda_live * live
             out["live"] = live.item()
         self.opt_g.zero_grad(set_to_none=True)

@@ -1,6 +1,7 @@
 """Evaluation: chunked synthesis, mode-coverage metrics and the report of trained checkpoints."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -48,6 +49,23 @@ def test_synthesis_chains_chunks_and_crossfades_the_overlap():
     # Batched with a shorter sequence, the longer one's output does not change.
     out2 = synthesize(model, [audio, audio[:40]], torch.Generator().manual_seed(3))
     np.testing.assert_allclose(out2[0], out, atol=1e-6)
+
+
+def test_a_seed_overlap_model_shows_the_previous_chunk_over_the_overlap():
+    torch.manual_seed(0)
+    model = Generator(replace(TINY_CONFIG, overlap="seed")).eval()
+    audio = np.random.default_rng(0).normal(size=(70, 3)).astype(np.float32)
+    (out,) = synthesize(model, [audio], torch.Generator().manual_seed(3))
+    g = torch.Generator().manual_seed(3)
+    z = torch.randn(3, 20, generator=g)
+    with torch.no_grad():
+        first = model(torch.from_numpy(audio[None, :34]), z[:1], torch.zeros(1, 34, 36))[0]
+        seed = torch.zeros(1, 34, 36)
+        seed[0, :4] = first[-4:]
+        second = model(torch.from_numpy(audio[None, 30:64]), z[1:2], seed)[0]
+    np.testing.assert_array_equal(out[:34], first.numpy())
+    np.testing.assert_allclose(out[34:64], second[4:].numpy(), atol=1e-6)
+    np.testing.assert_array_equal(crossfade_weights(4, "seed"), np.ones(4))
 
 
 def test_mode_coverage_metrics_on_known_motion():

@@ -27,7 +27,13 @@ def test_export_random_tiny_round_trips(tmp_path):
     assert manifest["audio"]["feature_names"] == ["power_db", "f0_semitone", "voiced_fraction"]
     assert [j["name"] for j in manifest["motion"]["joints"]][:2] == ["Spine", "Spine1"]
     assert len(manifest["motion"]["joints"]) == 12
-    assert manifest["chunk"] == {"chunk_frames": 34, "seed_frames": 4, "hop_frames": 30}
+    assert manifest["chunk"] == {
+        "chunk_frames": 34,
+        "seed_frames": 4,
+        "hop_frames": 30,
+        "overlap": "crossfade",
+    }
+    assert "overlap" not in manifest["architecture"]
     assert manifest["provenance"]["kind"] == "random-init"
 
     model, _ = load_exported(tmp_path / "t.json")
@@ -59,10 +65,16 @@ def test_export_refuses_without_a_source(tmp_path):
 
 
 def test_manifest_hop_follows_the_chunk_layout(tmp_path):
-    config = dataclasses.replace(TINY_CONFIG, chunk_frames=24, seed_frames=6)
+    config = dataclasses.replace(TINY_CONFIG, chunk_frames=24, seed_frames=6, overlap="seed")
     model = random_generator(config, 0)
     stats = NormStats.placeholder(config.audio_dim, config.pose_dim)
     provenance = Provenance(kind="random-init", note="test")
     paths = export_generator(model, stats, provenance, tmp_path, "c", golden_chunks=2)
     manifest = json.loads(paths["manifest"].read_text())
-    assert manifest["chunk"] == {"chunk_frames": 24, "seed_frames": 6, "hop_frames": 18}
+    assert manifest["chunk"] == {
+        "chunk_frames": 24,
+        "seed_frames": 6,
+        "hop_frames": 18,
+        "overlap": "seed",
+    }
+    assert load_exported(paths["manifest"])[0].config.overlap == "seed"

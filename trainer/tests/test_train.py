@@ -326,6 +326,32 @@ def test_fakes_come_from_the_generator_in_the_configured_mode(dataset, tmp_path)
         assert seen == [expected] * (config.train.n_critic + 1 if objective == "wgan" else 1)
 
 
+def test_a_seed_overlap_run_judges_fakes_with_the_seed_in_their_seed_frames(dataset, tmp_path):
+    """model.overlap = "seed": synthesis shows the previous chunk over the overlap, so the
+    critic judges each fake (but a file start's) with its seed frames replaced by its seed;
+    with "crossfade" it judges the generator's own frames there."""
+    for overlap in ("seed", "crossfade"):
+        config = tiny_config(
+            dataset, f'model.overlap="{overlap}"', "train.first_chunk_fraction=0.5"
+        )
+        trainer = Trainer(config, tmp_path / overlap, progress=False)
+        n, s = config.train.n_critic, config.model.seed_frames
+        _, _, first, seed, _ = trainer._batch(n - 1)  # the generator step's batch
+        assert first.any() and (~first).any()
+        judged = []
+        handle = trainer.critic.register_forward_pre_hook(
+            lambda _, args, judged=judged: judged.append(args[1].detach().clone())
+        )
+        trainer.train_step()
+        handle.remove()
+        fake = judged[-1]  # the generator's adversarial loss
+        same = (fake[:, :s] == seed[:, :s]).flatten(1).all(dim=1)
+        if overlap == "seed":
+            assert same[~first].all() and not same[first].any()
+        else:
+            assert not same.any()
+
+
 def test_critic_warmup_runs_extra_critic_updates_before_the_first_generator_step(dataset, tmp_path):
     trainer = Trainer(tiny_config(dataset, "train.critic_warmup=3"), tmp_path, progress=False)
     n = trainer.config.train.n_critic

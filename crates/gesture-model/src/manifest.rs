@@ -71,6 +71,35 @@ pub struct ChunkSpec {
     pub chunk_frames: usize,
     pub seed_frames: usize,
     pub hop_frames: usize,
+    /// How the frames where a chunk overlaps the one before are shown; absent in manifests
+    /// written before the field existed, which all cross-fade.
+    #[serde(default)]
+    pub overlap: Overlap,
+}
+
+/// How synthesis shows the `seed_frames` frames where chunk `k > 0` overlaps chunk `k - 1`
+/// (the trainer's `model.overlap`): the model was trained for one of them, so it is part of
+/// the model, not a display choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Overlap {
+    /// The previous chunk's frames fade out over the overlap: weights 0.8, 0.6, 0.4, 0.2 for
+    /// 4 frames (docs/DESIGN.md 5).
+    #[default]
+    Crossfade,
+    /// The previous chunk's frames themselves, which are this chunk's seed: a model trained
+    /// so continues from its seed exactly, and its own first frames are not shown.
+    Seed,
+}
+
+impl Overlap {
+    /// Weight of the previous chunk at overlap frame `i` of `seed_frames`.
+    pub fn previous_weight(self, i: usize, seed_frames: usize) -> f32 {
+        match self {
+            Overlap::Crossfade => 1.0 - (i + 1) as f32 / (seed_frames + 1) as f32,
+            Overlap::Seed => 1.0,
+        }
+    }
 }
 
 /// Widths of the generator (docs/DESIGN.md 5); the trainer's `GeneratorConfig`.

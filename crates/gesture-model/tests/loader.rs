@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
+use gesture_model::manifest::Overlap;
 use gesture_model::model::sha256_hex;
 use gesture_model::{Model, ModelError};
 use safetensors::tensor::TensorView;
@@ -69,6 +70,22 @@ fn the_unmodified_tiny_model_loads() {
     assert_eq!(
         model.manifest.audio.feature_names,
         ["power_db", "f0_semitone", "voiced_fraction"]
+    );
+}
+
+#[test]
+fn the_overlap_is_read_from_the_chunk_section() {
+    let weights = serialise(&tensors());
+    let mut m = manifest();
+    m["chunk"]["overlap"] = "seed".into();
+    let model = load_with(m, &weights).expect("loads");
+    assert_eq!(model.manifest.chunk.overlap, Overlap::Seed);
+    let mut m = manifest();
+    m["chunk"]["overlap"] = "blend".into();
+    let text = error_text(load_with(m, &weights));
+    assert!(
+        text.contains("blend") && text.contains("crossfade"),
+        "error {text:?} names neither the value nor what is allowed"
     );
 }
 

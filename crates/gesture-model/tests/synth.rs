@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use gesture_model::manifest::Overlap;
 use gesture_model::noise::chunk_noise;
-use gesture_model::synth::{chunk_count, crossfade_weight, synthesize, Smoothing};
+use gesture_model::synth::{chunk_count, synthesize, Smoothing};
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, Model, ModelError};
 
 fn tiny() -> Model {
@@ -46,7 +47,9 @@ fn chunking_follows_the_contract() {
     assert_eq!(chunk_count(35, 34, 30), 2);
     assert_eq!(chunk_count(64, 34, 30), 2);
     assert_eq!(chunk_count(65, 34, 30), 3);
-    let weights: Vec<f32> = (0..4).map(|i| crossfade_weight(i, 4)).collect();
+    let weights: Vec<f32> = (0..4)
+        .map(|i| Overlap::Crossfade.previous_weight(i, 4))
+        .collect();
     for (w, want) in weights.iter().zip([0.8, 0.6, 0.4, 0.2]) {
         assert!((w - want).abs() < 1e-6);
     }
@@ -99,6 +102,29 @@ fn chunks_get_windows_seeds_and_noise_and_are_cross_faded() {
         motions[0], motions[1],
         "the recorder ignores z, so both seeds agree"
     );
+}
+
+#[test]
+fn a_model_trained_on_its_seed_shows_the_previous_chunk_over_the_overlap() {
+    let mut model = tiny();
+    assert_eq!(
+        model.manifest.chunk.overlap,
+        Overlap::Crossfade,
+        "manifests without the field cross-fade"
+    );
+    model.manifest.chunk.overlap = Overlap::Seed;
+    let m = &model.manifest;
+    let mut recorder = Recorder::default();
+    let motions = synthesize(m, &mut recorder, &features(70), &[5], Smoothing::None).expect("runs");
+    let denorm = |v: f32| v * m.motion.std[7] + m.motion.mean[7];
+    // Overlap frames 30..34 are chunk 0's own (value 1 + t / 100), 34.. chunk 1's.
+    for t in 30..34 {
+        let want = denorm(1.0 + t as f32 / 100.0);
+        assert!((motions[0][t][7] - want).abs() < 1e-6, "frame {t}");
+    }
+    assert!((motions[0][34][7] - denorm(2.0 + 0.04)).abs() < 1e-6);
+    // Chunk 0 is shown whole, from its own first frame.
+    assert!((motions[0][0][7] - denorm(1.0)).abs() < 1e-6);
 }
 
 #[test]

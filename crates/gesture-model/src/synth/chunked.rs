@@ -227,7 +227,11 @@ impl ChunkedSynthesis {
                 let mut p = [0.0; POSE_DIM];
                 p.copy_from_slice(&provisional[t * POSE_DIM..(t + 1) * POSE_DIM]);
                 if k > 0 && t < self.seed_frames {
-                    let w_prev = super::crossfade_weight(t, self.seed_frames);
+                    let w_prev = self
+                        .manifest
+                        .chunk
+                        .overlap
+                        .previous_weight(t, self.seed_frames);
                     for (v, prev) in p.iter_mut().zip(&timeline[frame]) {
                         *v = w_prev * prev + (1.0 - w_prev) * *v;
                     }
@@ -244,7 +248,7 @@ impl ChunkedSynthesis {
 
     /// Takes the generator's outputs for the inputs of [`Self::next_inputs`].
     pub fn accept(&mut self, outputs: &[Vec<f32>]) -> Result<(), ModelError> {
-        let (chunk, seed_frames, hop) = (self.chunk_frames, self.seed_frames, self.hop_frames);
+        let (chunk, hop) = (self.chunk_frames, self.hop_frames);
         if outputs.len() != self.seeds.len() || outputs.iter().any(|o| o.len() != chunk * POSE_DIM)
         {
             return Err(ModelError::input("generator output", "has the wrong size"));
@@ -257,7 +261,7 @@ impl ChunkedSynthesis {
             .zip(&mut self.seed_poses)
         {
             timeline.resize(k * hop + chunk, [0.0; POSE_DIM]);
-            place_chunk(timeline, out, poses, k, hop, seed_frames);
+            place_chunk(timeline, out, poses, k, &self.manifest.chunk);
         }
         self.chunks_done += 1;
         Ok(())

@@ -3,7 +3,8 @@
 //! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames, hop 30). Its seed
 //! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
 //! mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the previous
-//! chunk's weights 0.8, 0.6, 0.4, 0.2. Past the end of the audio the last feature frame is
+//! chunk's weights 0.8, 0.6, 0.4, 0.2, or, for a model trained to continue from its seed
+//! exactly ([`crate::manifest::Overlap::Seed`]), are the previous chunk's frames. Past the end of the audio the last feature frame is
 //! repeated and the motion is cut to the audio's length. Then the motion is de-normalised with
 //! the manifest's statistics and optionally smoothed.
 //!
@@ -36,7 +37,7 @@ use glam::{Quat, Vec3};
 use crate::error::ModelError;
 use crate::filter::{lowpass_frames, CausalSmoother};
 use crate::generator::{ChunkGenerator, ChunkInput, SequenceChunk};
-use crate::manifest::Manifest;
+use crate::manifest::{ChunkSpec, Manifest};
 use crate::noise::chunk_noise;
 use crate::rotation::rotvec_to_quat;
 use crate::skeleton::{JOINT_COUNT, POSE_DIM};
@@ -86,23 +87,24 @@ pub fn chunk_count(frames: usize, chunk_frames: usize, hop_frames: usize) -> usi
 }
 
 /// Places chunk `k`'s output (`chunk` frames, flat) into `timeline` at frame `k * hop`,
-/// cross-fading its first `seed_frames` frames with what the previous chunk left there, and
-/// writes the next chunk's seed poses (this chunk's frames `hop .. hop + seed_frames`, the rest
-/// zero) into `seed_poses`. `timeline` must already hold `k * hop + chunk` frames.
+/// blending its first `seed_frames` frames with what the previous chunk left there as
+/// `spec.overlap` says, and writes the next chunk's seed poses (this chunk's frames
+/// `hop .. hop + seed_frames`, the rest zero) into `seed_poses`. `timeline` must already hold
+/// `k * hop + chunk` frames.
 pub fn place_chunk(
     timeline: &mut [[f32; POSE_DIM]],
     out: &[f32],
     seed_poses: &mut [f32],
     k: usize,
-    hop: usize,
-    seed_frames: usize,
+    spec: &ChunkSpec,
 ) {
+    let (hop, seed_frames) = (spec.hop_frames, spec.seed_frames);
     let chunk = out.len() / POSE_DIM;
     for t in 0..chunk {
         let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
         let dst = &mut timeline[k * hop + t];
         let w_prev = if k > 0 && t < seed_frames {
-            crossfade_weight(t, seed_frames)
+            spec.overlap.previous_weight(t, seed_frames)
         } else {
             0.0
         };
@@ -113,11 +115,6 @@ pub fn place_chunk(
     seed_poses.fill(0.0);
     seed_poses[..seed_frames * POSE_DIM]
         .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
-}
-
-/// Weight of the previous chunk at overlap frame `i` of `seed_frames`: 0.8, 0.6, 0.4, 0.2 for 4.
-pub fn crossfade_weight(i: usize, seed_frames: usize) -> f32 {
-    1.0 - (i + 1) as f32 / (seed_frames + 1) as f32
 }
 
 /// Selects the model's features from prosody frames (`[power_db, f0_semitone, voiced_fraction]`)
@@ -204,8 +201,7 @@ pub fn synthesize(
                 out,
                 &mut seed_poses[0],
                 k,
-                hop,
-                seed_frames,
+                &manifest.chunk,
             );
         }
     } else {
@@ -224,7 +220,7 @@ pub fn synthesize(
             check(&outputs, seeds.len())?;
             for ((timeline, out), poses) in timelines.iter_mut().zip(&outputs).zip(&mut seed_poses)
             {
-                place_chunk(timeline, out, poses, k, hop, seed_frames);
+                place_chunk(timeline, out, poses, k, &manifest.chunk);
             }
         }
     }
