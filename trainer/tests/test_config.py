@@ -34,11 +34,15 @@ def test_every_generator_hyper_parameter_is_a_model_key_that_reaches_the_generat
     from dataclasses import fields
 
     from gesticulate_trainer.config import GENERATOR_FIELDS_FROM_DATA
+    from gesticulate_trainer.model import OVERLAPS
 
     for f in fields(GeneratorConfig):
         if f.name in GENERATOR_FIELDS_FROM_DATA:
             continue
-        bumped = f.default + (0.1 if isinstance(f.default, float) else 1)
+        if isinstance(f.default, str):
+            bumped = next(v for v in OVERLAPS if v != f.default)
+        else:
+            bumped = f.default + (0.1 if isinstance(f.default, float) else 1)
         config = load_config(None, [f"model.{f.name}={bumped}"])
         assert getattr(config.generator_config(), f.name) == bumped, f.name
 
@@ -68,6 +72,7 @@ def test_overrides_are_typed():
         ("train.steps=1.5", "train.steps must be an integer"),
         ("train.objective=gan", "train.objective must be one of"),
         ("train.gp_alpha=pixel", "train.gp_alpha must be one of"),
+        ("model.overlap=blend", "model.overlap must be one of"),
         ('data.features=["f0_semitone"]', "data.features must be a prefix"),
         ("train.steps", "expected section.key=value"),
         ("model.critic_channels=[1, 2]", "model.critic_channels must be 6"),
