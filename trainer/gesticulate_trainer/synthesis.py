@@ -3,8 +3,9 @@
 docs/DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
 (all zero for chunk 0); the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
 on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s), or, for a model
-trained with `overlap = "seed"`, are the previous chunk's own frames (weight 1). One noise vector
-per chunk. Several sequences are synthesised together, chunk by chunk, as one batch.
+trained with `overlap = "seed"`, are the previous chunk's own frames (weight 1); such a model's
+first chunk holds its frame s over frames 0 .. s - 1, where it has no seed to show. One noise
+vector per chunk. Several sequences are synthesised together, chunk by chunk, as one batch.
 
 Everything here is in normalised units; callers (de)normalise with the dataset statistics.
 """
@@ -39,11 +40,13 @@ def with_seed_frames(
     fake: torch.Tensor, seed: torch.Tensor, first: torch.Tensor, seed_frames: int
 ) -> torch.Tensor:
     """(B, T, D) chunks as synthesis shows them with `overlap = "seed"`: the first
-    `seed_frames` frames of each chunk but a first one (`first`, (B,) bool) are its seed."""
-    keep = torch.zeros_like(fake[:1, :, :1], dtype=torch.bool)
-    keep[:, :seed_frames] = True
-    keep = keep & ~first.view(-1, 1, 1)
-    return torch.where(keep, seed, fake)
+    `seed_frames` frames of each chunk are its seed, except in a first chunk (`first`, (B,)
+    bool), which has none and holds its first generated frame there instead."""
+    in_seed = torch.zeros_like(fake[:1, :, :1], dtype=torch.bool)
+    in_seed[:, :seed_frames] = True
+    is_first = first.view(-1, 1, 1)
+    held = fake[:, seed_frames : seed_frames + 1].expand_as(fake)
+    return torch.where(in_seed & ~is_first, seed, torch.where(in_seed & is_first, held, fake))
 
 
 @torch.no_grad()
@@ -86,6 +89,9 @@ def synthesize(
         seed = torch.zeros_like(seed)
         seed[:, :s] = out[:, -s:]
     generator.train(was_training)
+    if c.overlap == "seed":
+        everyone = torch.ones(batch, dtype=torch.bool, device=device)
+        chunks[0] = with_seed_frames(chunks[0], chunks[0], everyone, s)
     w = torch.tensor(crossfade_weights(s, c.overlap), dtype=torch.float32, device=device)[
         None, :, None
     ]

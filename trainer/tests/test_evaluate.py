@@ -63,7 +63,8 @@ def test_a_seed_overlap_model_shows_the_previous_chunk_over_the_overlap():
         seed = torch.zeros(1, 34, 36)
         seed[0, :4] = first[-4:]
         second = model(torch.from_numpy(audio[None, 30:64]), z[1:2], seed)[0]
-    np.testing.assert_array_equal(out[:34], first.numpy())
+    np.testing.assert_array_equal(out[:4], np.repeat(first[4:5].numpy(), 4, axis=0))
+    np.testing.assert_array_equal(out[4:34], first[4:].numpy())
     np.testing.assert_allclose(out[34:64], second[4:].numpy(), atol=1e-6)
     np.testing.assert_array_equal(crossfade_weights(4, "seed"), np.ones(4))
 

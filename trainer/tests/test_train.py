@@ -328,8 +328,8 @@ def test_fakes_come_from_the_generator_in_the_configured_mode(dataset, tmp_path)
 
 def test_a_seed_overlap_run_judges_fakes_with_the_seed_in_their_seed_frames(dataset, tmp_path):
     """model.overlap = "seed": synthesis shows the previous chunk over the overlap, so the
-    critic judges each fake (but a file start's) with its seed frames replaced by its seed;
-    with "crossfade" it judges the generator's own frames there."""
+    critic judges each fake with its seed frames replaced by its seed (a file start's by its
+    first generated frame); with "crossfade" it judges the generator's own frames there."""
     for overlap in ("seed", "crossfade"):
         config = tiny_config(
             dataset, f'model.overlap="{overlap}"', "train.first_chunk_fraction=0.5"
@@ -346,10 +346,12 @@ def test_a_seed_overlap_run_judges_fakes_with_the_seed_in_their_seed_frames(data
         handle.remove()
         fake = judged[-1]  # the generator's adversarial loss
         same = (fake[:, :s] == seed[:, :s]).flatten(1).all(dim=1)
+        held = (fake[:, :s] == fake[:, s : s + 1]).flatten(1).all(dim=1)
         if overlap == "seed":
-            assert same[~first].all() and not same[first].any()
+            # A file start has no seed to show: it holds its first generated frame.
+            assert same[~first].all() and held[first].all()
         else:
-            assert not same.any()
+            assert not same.any() and not held.any()
 
 
 def test_critic_warmup_runs_extra_critic_updates_before_the_first_generator_step(dataset, tmp_path):

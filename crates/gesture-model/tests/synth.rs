@@ -123,8 +123,11 @@ fn a_model_trained_on_its_seed_shows_the_previous_chunk_over_the_overlap() {
         assert!((motions[0][t][7] - want).abs() < 1e-6, "frame {t}");
     }
     assert!((motions[0][34][7] - denorm(2.0 + 0.04)).abs() < 1e-6);
-    // Chunk 0 is shown whole, from its own first frame.
-    assert!((motions[0][0][7] - denorm(1.0)).abs() < 1e-6);
+    // Chunk 0 has no seed to show: its seed frames hold its first generated frame (frame 4).
+    for t in 0..4 {
+        assert!((motions[0][t][7] - denorm(1.04)).abs() < 1e-6, "frame {t}");
+    }
+    assert!((motions[0][5][7] - denorm(1.05)).abs() < 1e-6);
 }
 
 #[test]

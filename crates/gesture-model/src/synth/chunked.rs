@@ -224,8 +224,9 @@ impl ChunkedSynthesis {
                 })?
             } else {
                 let t = frame - start;
+                let own = super::shown_frame(&self.manifest.chunk, k, t);
                 let mut p = [0.0; POSE_DIM];
-                p.copy_from_slice(&provisional[t * POSE_DIM..(t + 1) * POSE_DIM]);
+                p.copy_from_slice(&provisional[own * POSE_DIM..(own + 1) * POSE_DIM]);
                 if k > 0 && t < self.seed_frames {
                     let w_prev = self
                         .manifest
@@ -301,6 +302,7 @@ impl ChunkedSynthesis {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::manifest::Overlap;
     use crate::synth::{synthesize, test_features as features, Smoothing};
     use crate::{ChunkGenerator, CpuGenerator, Model};
 
@@ -349,6 +351,26 @@ mod tests {
             for (take, expected) in want.iter().enumerate() {
                 assert_eq!(&file.motion(take, 0, frames), expected, "file take {take}");
                 assert_eq!(&live.motion(take, 0, frames), expected, "live take {take}");
+            }
+        }
+    }
+
+    #[test]
+    fn provisional_motion_shows_a_chunk_as_its_canonical_placement_does() {
+        let model = Model::bundled().expect("bundled model loads");
+        let mut generator = CpuGenerator::new(model.weights.clone());
+        for overlap in [Overlap::Crossfade, Overlap::Seed] {
+            let mut manifest = model.manifest.clone();
+            manifest.chunk.overlap = overlap;
+            let feats = features(70);
+            let mut s = ChunkedSynthesis::for_file(&manifest, &feats, &[3]).expect("finite");
+            for k in 0..2 {
+                let inputs = s.next_inputs().expect("a chunk is ready");
+                let out = generator.generate(&inputs).expect("generator runs");
+                let (from, to) = (k * 30, k * 30 + 34);
+                let shown = s.provisional_motion(0, &out[0], from, to).expect("fits");
+                s.accept(&out).expect("outputs fit");
+                assert_eq!(shown, s.motion(0, from, to), "{overlap:?} chunk {k}");
             }
         }
     }

@@ -4,7 +4,8 @@
 //! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
 //! mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the previous
 //! chunk's weights 0.8, 0.6, 0.4, 0.2, or, for a model trained to continue from its seed
-//! exactly ([`crate::manifest::Overlap::Seed`]), are the previous chunk's frames. Past the end of the audio the last feature frame is
+//! exactly ([`Overlap::Seed`]), are the previous chunk's frames (and such a model's first chunk,
+//! with no seed to show, holds its first generated frame over its seed frames). Past the end of the audio the last feature frame is
 //! repeated and the motion is cut to the audio's length. Then the motion is de-normalised with
 //! the manifest's statistics and optionally smoothed.
 //!
@@ -37,7 +38,7 @@ use glam::{Quat, Vec3};
 use crate::error::ModelError;
 use crate::filter::{lowpass_frames, CausalSmoother};
 use crate::generator::{ChunkGenerator, ChunkInput, SequenceChunk};
-use crate::manifest::{ChunkSpec, Manifest};
+use crate::manifest::{ChunkSpec, Manifest, Overlap};
 use crate::noise::chunk_noise;
 use crate::rotation::rotvec_to_quat;
 use crate::skeleton::{JOINT_COUNT, POSE_DIM};
@@ -101,7 +102,7 @@ pub fn place_chunk(
     let (hop, seed_frames) = (spec.hop_frames, spec.seed_frames);
     let chunk = out.len() / POSE_DIM;
     for t in 0..chunk {
-        let frame = &out[t * POSE_DIM..(t + 1) * POSE_DIM];
+        let frame = &out[shown_frame(spec, k, t) * POSE_DIM..][..POSE_DIM];
         let dst = &mut timeline[k * hop + t];
         let w_prev = if k > 0 && t < seed_frames {
             spec.overlap.previous_weight(t, seed_frames)
@@ -115,6 +116,17 @@ pub fn place_chunk(
     seed_poses.fill(0.0);
     seed_poses[..seed_frames * POSE_DIM]
         .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
+}
+
+/// Which of chunk `k`'s own frames shows at its frame `t`: `t` itself, but with
+/// [`Overlap::Seed`] the first chunk, which has no seed to show, holds its first generated
+/// frame over its seed frames.
+pub(crate) fn shown_frame(spec: &ChunkSpec, k: usize, t: usize) -> usize {
+    if spec.overlap == Overlap::Seed && k == 0 && t < spec.seed_frames {
+        spec.seed_frames
+    } else {
+        t
+    }
 }
 
 /// Selects the model's features from prosody frames (`[power_db, f0_semitone, voiced_fraction]`)
