@@ -83,7 +83,6 @@ fn model_rate_rows_go_to_a_file() {
         assert!((cols[0] - k as f64 * 0.05).abs() < 1e-6);
         assert!((0.0..=1.0).contains(&cols[3]));
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -108,7 +107,6 @@ fn bad_input_fails_with_a_message_and_leaves_no_output() {
         assert!(!stderr.contains("panicked"), "stderr: {stderr}");
         assert!(!csv.exists(), "no partial output");
     }
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -164,5 +162,4 @@ fn writing_to_a_named_pipe_streams_into_it_and_leaves_it_in_place() {
     assert!(kind.is_fifo(), "the pipe was replaced by a regular file");
     let text = reader.join().expect("reader thread");
     assert!(text.starts_with("time_s,power_db,f0_hz,f0_semitone,voiced\n"));
-    std::fs::remove_dir_all(dir).ok();
 }

@@ -84,12 +84,38 @@ pub fn gpu_device_with(options: gpu_device::DeviceOptions) -> Option<gpu_device:
 }
 
 /// A fresh, empty folder for one test's files (`suite` and `name` keep tests apart; the process
-/// id keeps concurrent runs apart).
-pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
+/// id keeps concurrent runs apart). It is removed when the test passes and kept, for a look at
+/// what went wrong, when it panics.
+pub fn temp_dir(suite: &str, name: &str) -> TestDir {
     let dir =
         std::env::temp_dir().join(format!("gesticulate-{suite}-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir)
         .unwrap_or_else(|e| panic!("creating test folder {}: {e}", dir.display()));
-    dir
+    TestDir(dir)
+}
+
+/// A test's folder from [`temp_dir`]; it derefs to its path.
+#[derive(Debug)]
+pub struct TestDir(PathBuf);
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
