@@ -544,7 +544,7 @@ def test_the_live_consistency_loss_compares_with_the_output_for_the_heard_frames
 
     trainer.g_model = generator
     fake = generator(audio, z, seed)
-    loss = trainer._live_consistency(audio, z, seed, fake)
+    loss = trainer._live_consistency(audio, z, seed, first, fake)
     cut = calls[-1]
     heard = (cut != 0).any(dim=-1).sum(dim=1)
     expected = []
