@@ -117,17 +117,18 @@ fn a_model_trained_on_its_seed_shows_the_previous_chunk_over_the_overlap() {
     let mut recorder = Recorder::default();
     let motions = synthesize(m, &mut recorder, &features(70), &[5], Smoothing::None).expect("runs");
     let denorm = |v: f32| v * m.motion.std[7] + m.motion.mean[7];
+    let shown: Vec<f32> = motions[0].iter().map(|pose| pose[7]).collect();
     // Overlap frames 30..34 are chunk 0's own (value 1 + t / 100), 34.. chunk 1's.
-    for t in 30..34 {
+    for (t, v) in shown.iter().enumerate().take(34).skip(30) {
         let want = denorm(1.0 + t as f32 / 100.0);
-        assert!((motions[0][t][7] - want).abs() < 1e-6, "frame {t}");
+        assert!((v - want).abs() < 1e-6, "frame {t}");
     }
-    assert!((motions[0][34][7] - denorm(2.0 + 0.04)).abs() < 1e-6);
+    assert!((shown[34] - denorm(2.0 + 0.04)).abs() < 1e-6);
     // Chunk 0 has no seed to show: its seed frames hold its first generated frame (frame 4).
-    for t in 0..4 {
-        assert!((motions[0][t][7] - denorm(1.04)).abs() < 1e-6, "frame {t}");
+    for (t, v) in shown.iter().enumerate().take(4) {
+        assert!((v - denorm(1.04)).abs() < 1e-6, "frame {t}");
     }
-    assert!((motions[0][5][7] - denorm(1.05)).abs() < 1e-6);
+    assert!((shown[5] - denorm(1.05)).abs() < 1e-6);
 }
 
 #[test]
