@@ -78,8 +78,9 @@ pub struct ChunkSpec {
 }
 
 /// How synthesis shows the `seed_frames` frames where chunk `k > 0` overlaps chunk `k - 1`
-/// (the trainer's `model.overlap`): the model was trained for one of them, so it is part of
-/// the model, not a display choice.
+/// (the trainer's `model.overlap`). It belongs to the model, not to the display: the trainer
+/// writes the one it trained for, and a manifest names another only where that measured
+/// better (the bundled one, trained with the cross-fade, is shown with the seed).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Overlap {
@@ -87,8 +88,8 @@ pub enum Overlap {
     /// 4 frames (docs/DESIGN.md 5).
     #[default]
     Crossfade,
-    /// The previous chunk's frames themselves, which are this chunk's seed: a model trained
-    /// so continues from its seed exactly, and its own first frames are not shown.
+    /// The previous chunk's frames themselves, which are this chunk's seed; this chunk's own
+    /// first frames (its approximate copy of the seed) are not shown.
     Seed,
 }
 

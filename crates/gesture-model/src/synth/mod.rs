@@ -3,10 +3,10 @@
 //! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames, hop 30). Its seed
 //! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
 //! mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the previous
-//! chunk's weights 0.8, 0.6, 0.4, 0.2, or, for a model trained to continue from its seed
-//! exactly ([`Overlap::Seed`]), are the previous chunk's frames (and such a model's first chunk,
-//! with no seed to show, holds its first generated frame over its seed frames). Past the end of the audio the last feature frame is
-//! repeated and the motion is cut to the audio's length. Then the motion is de-normalised with
+//! chunk's weights 0.8, 0.6, 0.4, 0.2, or, with [`Overlap::Seed`], are the previous chunk's
+//! frames (and the first chunk, with no seed to show, holds its first generated frame over its
+//! seed frames). Past the end of the audio the last feature frame is repeated and the motion is
+//! cut to the audio's length. Then the motion is de-normalised with
 //! the manifest's statistics and optionally smoothed.
 //!
 //! One seed runs as one chained sequence ([`ChunkGenerator::generate_sequence`]: a GPU generator
