@@ -21,7 +21,6 @@ use crate::skeleton::POSE_DIM;
 #[derive(Debug, Clone)]
 pub struct ChunkedSynthesis {
     chunk_frames: usize,
-    seed_frames: usize,
     hop_frames: usize,
     audio_dim: usize,
     noise_dim: usize,
@@ -47,7 +46,6 @@ impl ChunkedSynthesis {
         let arch = &manifest.architecture;
         Self {
             chunk_frames: arch.chunk_frames,
-            seed_frames: arch.seed_frames,
             hop_frames: manifest.chunk.hop_frames,
             audio_dim: arch.audio_dim,
             noise_dim: arch.noise_dim,
@@ -223,21 +221,15 @@ impl ChunkedSynthesis {
                     ModelError::input("frame", format!("{frame} is not generated yet"))
                 })?
             } else {
-                let t = frame - start;
-                let own = super::shown_frame(&self.manifest.chunk, k, t);
-                let mut p = [0.0; POSE_DIM];
-                p.copy_from_slice(&provisional[own * POSE_DIM..(own + 1) * POSE_DIM]);
-                if k > 0 && t < self.seed_frames {
-                    let w_prev = self
-                        .manifest
-                        .chunk
-                        .overlap
-                        .previous_weight(t, self.seed_frames);
-                    for (v, prev) in p.iter_mut().zip(&timeline[frame]) {
-                        *v = w_prev * prev + (1.0 - w_prev) * *v;
-                    }
-                }
-                p
+                // Past the previous chunk's frames nothing is blended in.
+                let previous = timeline.get(frame).unwrap_or(&[0.0; POSE_DIM]);
+                super::shown_pose(
+                    &self.manifest.chunk,
+                    k,
+                    frame - start,
+                    provisional,
+                    previous,
+                )
             };
             for ((v, m), s) in pose.iter_mut().zip(&self.motion_mean).zip(&self.motion_std) {
                 *v = *v * s + m;

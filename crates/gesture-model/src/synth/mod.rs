@@ -100,33 +100,40 @@ pub fn place_chunk(
     spec: &ChunkSpec,
 ) {
     let (hop, seed_frames) = (spec.hop_frames, spec.seed_frames);
-    let chunk = out.len() / POSE_DIM;
-    for t in 0..chunk {
-        let frame = &out[shown_frame(spec, k, t) * POSE_DIM..][..POSE_DIM];
+    for t in 0..out.len() / POSE_DIM {
         let dst = &mut timeline[k * hop + t];
-        let w_prev = if k > 0 && t < seed_frames {
-            spec.overlap.previous_weight(t, seed_frames)
-        } else {
-            0.0
-        };
-        for (d, v) in dst.iter_mut().zip(frame) {
-            *d = w_prev * *d + (1.0 - w_prev) * v;
-        }
+        *dst = shown_pose(spec, k, t, out, dst);
     }
     seed_poses.fill(0.0);
     seed_poses[..seed_frames * POSE_DIM]
         .copy_from_slice(&out[hop * POSE_DIM..(hop + seed_frames) * POSE_DIM]);
 }
 
-/// Which of chunk `k`'s own frames shows at its frame `t`: `t` itself, but with
-/// [`Overlap::Seed`] the first chunk, which has no seed to show, holds its first generated
-/// frame over its seed frames.
-pub(crate) fn shown_frame(spec: &ChunkSpec, k: usize, t: usize) -> usize {
-    if spec.overlap == Overlap::Seed && k == 0 && t < spec.seed_frames {
-        spec.seed_frames
+/// Chunk `k`'s frame `t` as synthesis shows it, from the chunk's output `out` (flat) and
+/// `previous`, what chunk `k - 1` left at that frame: over the overlap the two are blended as
+/// `spec.overlap` says, and with [`Overlap::Seed`] the first chunk, which has no seed to show,
+/// holds its first generated frame over its seed frames. The one rule for canonical chunks
+/// ([`place_chunk`]) and the live path's provisional ones.
+pub(crate) fn shown_pose(
+    spec: &ChunkSpec,
+    k: usize,
+    t: usize,
+    out: &[f32],
+    previous: &Pose,
+) -> Pose {
+    let seed_frames = spec.seed_frames;
+    let own_t = if spec.overlap == Overlap::Seed && k == 0 && t < seed_frames {
+        seed_frames
     } else {
         t
-    }
+    };
+    let own = &out[own_t * POSE_DIM..][..POSE_DIM];
+    let w_prev = if k > 0 && t < seed_frames {
+        spec.overlap.previous_weight(t, seed_frames)
+    } else {
+        0.0
+    };
+    std::array::from_fn(|d| w_prev * previous[d] + (1.0 - w_prev) * own[d])
 }
 
 /// Selects the model's features from prosody frames (`[power_db, f0_semitone, voiced_fraction]`)
