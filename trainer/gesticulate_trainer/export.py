@@ -219,7 +219,7 @@ def load_exported(manifest_path: Path) -> tuple[Generator, dict[str, Any]]:
     from safetensors.torch import load_file
 
     manifest = json.loads(manifest_path.read_text())
-    overlap = manifest["chunk"].get("overlap", "crossfade")
+    overlap = manifest["chunk"].get("overlap", GeneratorConfig.overlap)
     config = GeneratorConfig(**manifest["architecture"], overlap=overlap)
     weights = load_file(str(manifest_path.parent / manifest["weights_file"]))
     model = Generator(config)

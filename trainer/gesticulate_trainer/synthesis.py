@@ -28,7 +28,7 @@ def chunk_count(frames: int, chunk_frames: int, seed_frames: int) -> int:
     return max(1, math.ceil((frames - seed_frames) / hop))
 
 
-def crossfade_weights(seed_frames: int, overlap: str = "crossfade") -> np.ndarray:
+def overlap_weights(seed_frames: int, overlap: str = "crossfade") -> np.ndarray:
     """Weight of the previous chunk on each overlapping frame: 0.8, 0.6, 0.4, 0.2 for 4 with
     "crossfade", all 1 with "seed" (`GeneratorConfig.overlap`)."""
     if overlap == "seed":
@@ -81,7 +81,8 @@ def synthesize(
     generator.eval()
     audio_t = torch.from_numpy(padded).to(device)
     z = z.to(device)
-    seed = torch.zeros(batch, t, c.pose_dim, device=device)
+    first_seed = torch.zeros(batch, t, c.pose_dim, device=device)
+    seed = first_seed
     chunks = []
     for k in range(most):
         out = generator(audio_t[:, k * hop : k * hop + t], z[:, k], seed)
@@ -89,10 +90,10 @@ def synthesize(
         seed = torch.zeros_like(seed)
         seed[:, :s] = out[:, -s:]
     generator.train(was_training)
-    if c.overlap == "seed":
-        everyone = torch.ones(batch, dtype=torch.bool, device=device)
-        chunks[0] = with_seed_frames(chunks[0], chunks[0], everyone, s)
-    w = torch.tensor(crossfade_weights(s, c.overlap), dtype=torch.float32, device=device)[
+    if c.overlap == "seed":  # the first chunk as it is shown: it holds its frame s
+        is_first = torch.ones(batch, dtype=torch.bool, device=device)
+        chunks[0] = with_seed_frames(chunks[0], first_seed, is_first, s)
+    w = torch.tensor(overlap_weights(s, c.overlap), dtype=torch.float32, device=device)[
         None, :, None
     ]
     motion = torch.zeros(batch, most * hop + s, c.pose_dim, device=device)

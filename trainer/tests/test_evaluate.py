@@ -15,7 +15,7 @@ from gesticulate_trainer.config import Config
 from gesticulate_trainer.dataset import Split
 from gesticulate_trainer.export import TINY_CONFIG
 from gesticulate_trainer.model import Generator
-from gesticulate_trainer.synthesis import chunk_count, crossfade_weights, synthesize
+from gesticulate_trainer.synthesis import chunk_count, overlap_weights, synthesize
 from gesticulate_trainer.train import train
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -40,7 +40,7 @@ def test_synthesis_chains_chunks_and_crossfades_the_overlap():
             chunks.append(model(a, z[k : k + 1], seed)[0].numpy())
             seed = torch.zeros(1, 34, 36)
             seed[0, :4] = torch.from_numpy(chunks[-1][-4:])
-    w = crossfade_weights(4)[:, None]
+    w = overlap_weights(4)[:, None]
     np.testing.assert_allclose(w[:, 0], [0.8, 0.6, 0.4, 0.2])
     np.testing.assert_allclose(out[:30], chunks[0][:30], atol=1e-6)
     np.testing.assert_allclose(out[30:34], w * chunks[0][30:] + (1 - w) * chunks[1][:4], atol=1e-6)
@@ -66,7 +66,7 @@ def test_a_seed_overlap_model_shows_the_previous_chunk_over_the_overlap():
     np.testing.assert_array_equal(out[:4], np.repeat(first[4:5].numpy(), 4, axis=0))
     np.testing.assert_array_equal(out[4:34], first[4:].numpy())
     np.testing.assert_allclose(out[34:64], second[4:].numpy(), atol=1e-6)
-    np.testing.assert_array_equal(crossfade_weights(4, "seed"), np.ones(4))
+    np.testing.assert_array_equal(overlap_weights(4, "seed"), np.ones(4))
 
 
 def test_mode_coverage_metrics_on_known_motion():

@@ -9,7 +9,7 @@
 //!   and `gesticulate bench generator --wasm` times [`time_fast_generator`].
 
 use gesture_model::fast::simd::Backend;
-use gesture_model::generator::{chained_inputs, max_abs_difference};
+use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
@@ -65,8 +65,8 @@ pub fn fast_generator_check() -> Result<String, JsError> {
     // gesture-model's fast_matches_reference_over_a_70_chunk_sequence).
     let (first_seed, chunks) = random_sequence(&a, 70, 100, 7);
     let chain = fast.generate_sequence(&first_seed, &chunks, a.seed_frames)?;
-    let inputs = chained_inputs(&first_seed, &chunks, &chain, a.seed_frames);
-    let diff = max_abs_difference(&chain, &reference.generate(&inputs)?);
+    let diff =
+        chunk_by_chunk_difference(&mut reference, &first_seed, &chunks, &chain, a.seed_frames)?;
     cases.push(format!("\"sequence_70\": {diff}"));
     Ok(format!(
         "{{\"backend\": \"{}\", {}}}",

@@ -8,10 +8,10 @@ use std::path::PathBuf;
 
 use gesture_gpu::layout::WeightFormat;
 use gesture_gpu::{GpuGenerator, SEQUENCE_SEGMENT_CHUNKS};
-use gesture_model::generator::{chained_inputs, max_abs_difference};
+use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{chunk_noise, random_chunk_inputs};
-use gesture_model::{ChunkGenerator, CpuGenerator, Model, SequenceChunk};
+use gesture_model::{CpuGenerator, Model, SequenceChunk};
 use gpu_device::{DeviceOptions, HeadlessDevice};
 
 /// Largest allowed |GPU - reference| per element, normalised units.
@@ -217,11 +217,9 @@ fn check_sequence_against_reference(model: &Model, count: usize, seeded: bool) {
     let mut generator =
         GpuGenerator::new(&gpu.device, &gpu.queue, &model.weights, 1).expect("supported");
     let got = generator.run_sequence(&first_seed, &chunks).expect("runs");
-    let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
-    let want = CpuGenerator::new(model.weights.clone())
-        .generate(&inputs)
+    let mut cpu = CpuGenerator::new(model.weights.clone());
+    let diff = chunk_by_chunk_difference(&mut cpu, &first_seed, &chunks, &got, a.seed_frames)
         .expect("valid");
-    let diff = max_abs_difference(&got, &want);
     eprintln!("sequence of {count} (seeded {seeded}): max |GPU - CPU| = {diff:e}");
     assert!(
         diff <= GPU_TOLERANCE,

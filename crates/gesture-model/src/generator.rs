@@ -108,6 +108,20 @@ pub fn chained_inputs(
         .collect()
 }
 
+/// How far the chained outputs `chain` of one generator are from `reference` run chunk by
+/// chunk on the same inputs ([`chained_inputs`]): an implementation's own error along a chain,
+/// which a chain's sensitivity to rounding does not amplify.
+pub fn chunk_by_chunk_difference(
+    reference: &mut dyn ChunkGenerator,
+    first_seed: &[f32],
+    chunks: &[SequenceChunk],
+    chain: &[Vec<f32>],
+    seed_frames: usize,
+) -> Result<f32, ModelError> {
+    let inputs = chained_inputs(first_seed, chunks, chain, seed_frames);
+    Ok(max_abs_difference(chain, &reference.generate(&inputs)?))
+}
+
 /// The largest elementwise difference between two generators' outputs for the same inputs
 /// (normalised units); infinite when their shapes differ, so a comparison never passes by
 /// comparing less.

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use gesture_model::fast::simd::Backend;
-use gesture_model::generator::{chained_inputs, max_abs_difference};
+use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
 use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model};
@@ -161,9 +161,9 @@ fn fast_matches_reference_over_a_70_chunk_sequence() {
         let got = fast
             .generate_sequence(&first_seed, &chunks, a.seed_frames)
             .expect("valid sequence");
-        let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
-        let want = reference.generate(&inputs).expect("valid chunks");
-        let diff = max_abs_difference(&got, &want);
+        let diff =
+            chunk_by_chunk_difference(&mut reference, &first_seed, &chunks, &got, a.seed_frames)
+                .expect("valid chunks");
         eprintln!("70-chunk sequence on {}: {diff:e}", backend.name());
         assert!(
             diff <= CHAIN_CHUNK_TOLERANCE,

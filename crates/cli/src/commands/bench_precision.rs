@@ -13,7 +13,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use gesture_model::fast::simd::Backend;
-use gesture_model::generator::{chained_inputs, max_abs_difference};
+use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::noise::random_sequence;
 use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator};
 
@@ -79,10 +79,14 @@ pub fn run(args: &BenchPrecisionArgs) -> Result<()> {
         for (backend, generator) in &mut fast {
             let got = generator.generate_sequence(&first_seed, &chunks, a.seed_frames)?;
             row.fast.push((*backend, max_abs_difference(&got, &want)));
-            let inputs = chained_inputs(&first_seed, &chunks, &got, a.seed_frames);
-            let same_seeds = reference.generate(&inputs)?;
-            row.per_chunk
-                .push((*backend, max_abs_difference(&got, &same_seeds)));
+            let per_chunk = chunk_by_chunk_difference(
+                &mut reference,
+                &first_seed,
+                &chunks,
+                &got,
+                a.seed_frames,
+            )?;
+            row.per_chunk.push((*backend, per_chunk));
         }
         if !args.json {
             let text = |figures: &[(Backend, f32)]| {
