@@ -206,6 +206,9 @@ class FairReference:
     bandwidths: dict[str, float]
     generations: list[list[np.ndarray]]
     source: str  # "resampled corpus generator" or "ground truth"
+    # Each space's ground-truth frame labels (the split's gesture families, -1 unknown), row for
+    # row with `truth` (velocities have no row for each file's first frame).
+    labels: dict[str, np.ndarray]
 
     @staticmethod
     def build(
@@ -219,6 +222,16 @@ class FairReference:
         truth_motion = ground_truth(split, files)
         live = live_dims(truth_motion[0].shape[1], constant)
         truth = fair_spaces(truth_motion, live)
+        file_labels = [
+            split.labels[int(split.offsets[i]) : int(split.offsets[i + 1])]
+            for i in range(len(truth_motion))
+        ]
+        frame_labels = np.concatenate(file_labels)
+        labels = {
+            "rotations": frame_labels,
+            "positions": frame_labels,
+            "velocities": np.concatenate([f[1:] for f in file_labels]),
+        }
         if has_reference(split, config):
             count = e.generations if generations is None else generations
             gens = reference_generations(split, count, e.reference_seed, files)
@@ -237,20 +250,56 @@ class FairReference:
             ).bandwidth
             for s in SPACES
         }
-        return FairReference(truth, live, bandwidths, gens, source)
+        return FairReference(truth, live, bandwidths, gens, source, labels)
 
-    def score(self, motions: list[np.ndarray], config: Config) -> dict[str, float]:
-        """Fixed-bandwidth KDE log-likelihood of the ground truth under `motions`, per space."""
+    def frame_scores(self, motions: list[np.ndarray], config: Config) -> dict[str, np.ndarray]:
+        """Per space, the fixed-bandwidth KDE log-likelihood of each scored ground-truth frame
+        (the truth evenly subsampled to `eval.kde_max_frames`, see `scored_labels`) under
+        `motions`."""
         m = config.eval.kde_max_frames
         gen = fair_spaces(motions, self.live)
         return {
-            s: kde.fixed_bandwidth_score(
+            s: kde.log_density(
                 kde.even_subsample(gen[s], m),
                 kde.even_subsample(self.truth[s], m),
                 self.bandwidths[s],
-            ).mean
+            )
             for s in SPACES
         }
+
+    def score(self, motions: list[np.ndarray], config: Config) -> dict[str, float]:
+        """Fixed-bandwidth KDE log-likelihood of the ground truth under `motions`, per space."""
+        return {s: float(v.mean()) for s, v in self.frame_scores(motions, config).items()}
+
+    def scored_labels(self, config: Config) -> dict[str, np.ndarray]:
+        """The gesture-family label of each frame `frame_scores` scores, per space."""
+        m = config.eval.kde_max_frames
+        return {s: kde.even_subsample(self.labels[s][:, None], m)[:, 0] for s in SPACES}
+
+
+def gap_by_family(
+    reference_ll: dict[str, np.ndarray],
+    model_ll: dict[str, np.ndarray],
+    labels: dict[str, np.ndarray],
+) -> dict[str, dict[str, float]]:
+    """Where a fixed-bandwidth gap lies: per space, each gesture family's share of it in nats
+    (the reference's minus the model's per-frame log-likelihood, summed over the family's
+    frames and divided by all frames, so the families add up to the gap), and under
+    "top_decile_share" the fraction of the gap that the worst-scored tenth of the frames holds.
+    Families are named as the synthetic corpus names them (`gestures.FAMILIES`)."""
+    out: dict[str, dict[str, float]] = {}
+    for s in SPACES:
+        deficit = reference_ll[s] - model_ll[s]
+        n = len(deficit)
+        shares = {}
+        for label in np.unique(labels[s]):
+            name = gestures.FAMILIES[label] if 0 <= label < len(gestures.FAMILIES) else "unknown"
+            shares[name] = float(deficit[labels[s] == label].sum() / n)
+        worst = np.sort(deficit)[n - max(n // 10, 1) :]
+        total = float(deficit.sum())
+        shares["top_decile_share"] = float(worst.sum() / total) if total != 0 else float("nan")
+        out[s] = shares
+    return out
 
 
 def _kde(fit: np.ndarray, query: np.ndarray, config: Config, loo: bool = False) -> kde.KdeScore:
@@ -468,16 +517,19 @@ def evaluate_models(
         results["ground_truth"]["gesture_classes"] = truth_classes
     plots: dict[str, Any] = {"truth_speed": truth_speed, "models": {}}
 
-    def coverage(gens: list[list[np.ndarray]]) -> dict[str, Any]:
-        """Fixed-bandwidth KDE and mode coverage of generations, mean ± s.e. over them."""
+    def coverage(gens: list[list[np.ndarray]]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Fixed-bandwidth KDE and mode coverage of generations, mean ± s.e. over them; and per
+        space the mean over them of each scored frame's log-likelihood (for `gap_by_family`)."""
         per_space: dict[str, list[float]] = {s: [] for s in SPACES}
+        per_frame: dict[str, list[np.ndarray]] = {s: [] for s in SPACES}
         values: dict[str, list[float]] = {
             k: [] for k in ("still_voiced", "still_silence", "median_speed", "tv", "w1", "ctv")
         }
         classes: dict[str, list[float]] = {}
         for gen in gens:
-            for sp_name, v in fair.score(gen, config).items():
-                per_space[sp_name].append(v)
+            for sp_name, v in fair.frame_scores(gen, config).items():
+                per_space[sp_name].append(float(v.mean()))
+                per_frame[sp_name].append(v)
             sp = speeds(gen)
             values["still_voiced"].append(still_fraction(sp, masks))
             values["still_silence"].append(still_fraction(sp, silence))
@@ -503,12 +555,13 @@ def evaluate_models(
         if classes:
             out["gesture_classes"] = {c: float(np.mean(v)) for c, v in classes.items()}
             out["gesture_class_tv"] = _mean_sem(values["ctv"])
-        return out
+        return out, {s: np.mean(per_frame[s], axis=0) for s in SPACES}
 
+    reference_ll: dict[str, np.ndarray] = {}
     if fair.generations:
         if progress:
             print(f"  reference: {len(fair.generations)} generations")
-        results["fair"]["reference"] = coverage(fair.generations)
+        results["fair"]["reference"], reference_ll = coverage(fair.generations)
     for model in models:
         generations = []
         per_space: dict[str, list[float]] = {s: [] for s in SPACES}
@@ -525,11 +578,14 @@ def evaluate_models(
                 bandwidths[s].append(score.search.bandwidth)
             if g == 0:
                 plots["models"][model.label] = speeds(gen)
-        entry = coverage(generations)
+        entry, model_ll = coverage(generations)
         entry["kde"] = {s: {**_mean_sem(per_space[s]), "bandwidths": bandwidths[s]} for s in SPACES}
         if "reference" in results["fair"]:
             ref = results["fair"]["reference"]["kde_fixed"]
             entry["gap_fixed"] = {s: ref[s]["mean"] - entry["kde_fixed"][s]["mean"] for s in SPACES}
+            entry["gap_by_family"] = gap_by_family(
+                reference_ll, model_ll, fair.scored_labels(config)
+            )
         results["models"][model.label] = {"deterministic": model.deterministic, **entry}
     results["_plots"] = plots
     return results

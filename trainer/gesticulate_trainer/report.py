@@ -14,6 +14,7 @@ import numpy as np
 from gesticulate_trainer import motion_stats
 from gesticulate_trainer.evaluate import SPACES, SPEED_BINS_CM_S, speed_histogram
 from gesticulate_trainer.skeleton import FPS
+from gesticulate_trainer.synth.gestures import FAMILIES
 
 
 def _fmt(stat: dict[str, float], digits: int = 2, scale: float = 1.0) -> str:
@@ -25,6 +26,32 @@ def _fmt(stat: dict[str, float], digits: int = 2, scale: float = 1.0) -> str:
 
 def _row(label: str, cells: list[str]) -> str:
     return f"| {label} | " + " | ".join(cells) + " |"
+
+
+def _gap_by_family_lines(models: dict[str, Any]) -> list[str]:
+    """The table of where each model's fixed-bandwidth gap lies, by gesture family."""
+    parts = [m["gap_by_family"] for m in models.values() if "gap_by_family" in m]
+    if not parts:
+        return []
+    families = [f for f in (*FAMILIES, "unknown") if any(f in p[s] for p in parts for s in SPACES)]
+    lines = [
+        "",
+        "Where the fixed-bandwidth gap lies (nats): each gesture family's share, the reference's "
+        "minus the model's log-likelihood summed over the family's ground-truth frames and "
+        "divided by all frames, so a row adds up to its gap; the last column is the share of "
+        "the gap held by the worst-scored tenth of the frames.",
+        "",
+        "| | " + " | ".join(families) + " | worst tenth |",
+        "|---|" + "---|" * (len(families) + 1),
+    ]
+    for label, m in models.items():
+        if "gap_by_family" not in m:
+            continue
+        for s in SPACES:
+            g = m["gap_by_family"][s]
+            cells = [f"{g[f]:.2f}" if f in g else "–" for f in families]
+            lines.append(_row(f"{label}, {s}", [*cells, f"{100 * g['top_decile_share']:.0f} %"]))
+    return lines
 
 
 def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str:
@@ -83,6 +110,7 @@ def report_markdown(results: dict[str, Any], title: str, split_name: str) -> str
         lines.append(
             _row(f"gap to {label} (fixed: reference; paper: GT on itself)", fixed_gap + paper_gap)
         )
+    lines += _gap_by_family_lines(models)
     lines += [
         "",
         "Paper-protocol bandwidths (CV on generated frames): "

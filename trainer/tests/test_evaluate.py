@@ -205,6 +205,10 @@ def test_eval_reports_wgan_and_baseline_side_by_side(runs, capsys):
         )
         # The tiny, barely trained models are far from the data process.
         assert ref["kde_fixed"][s]["mean"] > w["kde_fixed"][s]["mean"]
+        # The gesture families' shares of the gap add up to it.
+        shares = {k: v for k, v in w["gap_by_family"][s].items() if k != "top_decile_share"}
+        assert sum(shares.values()) == pytest.approx(w["gap_fixed"][s], rel=1e-6, abs=1e-9)
+        assert 0.0 < w["gap_by_family"][s]["top_decile_share"] <= 1.0
     assert 0.0 < ref["still_voiced"]["mean"] < 1.0 and ref["still_silence"]["mean"] > 0.8
     assert 0.0 <= ref["speed_hist_tv"]["mean"] < w["speed_hist_tv"]["mean"]
     # What a manifest keeps of it: the fixed-bandwidth gaps and the coverage measures too.
@@ -218,6 +222,20 @@ def test_eval_reports_wgan_and_baseline_side_by_side(runs, capsys):
     assert "| WGAN |" in report and "| L1 |" in report and "still while voiced" in report
     assert "re-sampled corpus generator (reference)" in report and "rotations fixed" in report
     assert "gap to WGAN" in report and "ground truth of the train split" in report
+    assert "Where the fixed-bandwidth gap lies" in report and "| WGAN, velocities |" in report
+
+
+def test_gap_by_family_splits_a_known_deficit_by_label():
+    labels = np.array([0, 0, 2, 2, 2, 4, 4, 4, 4, -1])
+    ref = np.zeros(10)
+    model = np.array([0.0, 0.0, -1.0, -1.0, -6.0, -2.0, 0.0, 0.0, 0.0, 0.0])
+    spaces = {s: ref for s in evaluate.SPACES}, {s: model for s in evaluate.SPACES}
+    out = evaluate.gap_by_family(*spaces, {s: labels for s in evaluate.SPACES})
+    for s in evaluate.SPACES:
+        # Total deficit 10 over 10 frames: beat holds 8 of it, deictic 2, rest and unknown 0.
+        assert out[s] == pytest.approx(
+            {"rest": 0.0, "beat": 0.8, "deictic": 0.2, "unknown": 0.0, "top_decile_share": 0.6}
+        )
 
 
 def test_eval_errors_are_messages(tmp_path, capsys):
