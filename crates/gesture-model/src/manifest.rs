@@ -70,6 +70,11 @@ pub struct JointSpec {
 pub struct ChunkSpec {
     pub chunk_frames: usize,
     pub seed_frames: usize,
+    /// Frames from one chunk's start to the next's (the trainer's `model.hop_frames`):
+    /// `chunk_frames - seed_frames` (30) is the authors' grid, where chunks overlap by their
+    /// seed frames only. A shorter hop shows only each chunk's earlier frames: a later chunk
+    /// overwrites the rest from its own first generated frame on, so the frames a window's end
+    /// generates with little audio after them are never shown.
     pub hop_frames: usize,
     /// How the frames where a chunk overlaps the one before are shown; absent in manifests
     /// written before the field existed, which all cross-fade.
@@ -211,11 +216,11 @@ impl Manifest {
         if chunk.seed_frames == 0 || chunk.seed_frames >= chunk.chunk_frames {
             return bad("chunk.seed_frames", format!("is {}", chunk.seed_frames));
         }
-        if chunk.hop_frames + chunk.seed_frames != chunk.chunk_frames {
+        if chunk.hop_frames == 0 || chunk.hop_frames + chunk.seed_frames > chunk.chunk_frames {
             return bad(
                 "chunk.hop_frames",
                 format!(
-                    "is {}, want chunk_frames - seed_frames = {}",
+                    "is {}, want 1 ..= chunk_frames - seed_frames = {}",
                     chunk.hop_frames,
                     chunk.chunk_frames - chunk.seed_frames
                 ),

@@ -125,7 +125,7 @@ fn manifest_field_errors_name_the_field() {
         ),
         (
             "chunk.hop_frames",
-            Box::new(|m| m["chunk"]["hop_frames"] = 29.into()),
+            Box::new(|m| m["chunk"]["hop_frames"] = 31.into()),
         ),
         (
             "architecture.gru_hidden",

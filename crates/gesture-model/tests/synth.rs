@@ -132,6 +132,46 @@ fn a_model_trained_on_its_seed_shows_the_previous_chunk_over_the_overlap() {
 }
 
 #[test]
+fn a_short_hop_seeds_from_where_the_next_chunk_starts_and_shows_each_chunk_from_its_seed_on() {
+    let mut model = tiny();
+    model.manifest.chunk.overlap = Overlap::Seed;
+    model.manifest.chunk.hop_frames = 22;
+    let m = &model.manifest;
+    let mut recorder = Recorder::default();
+    // 70 frames on a hop of 22: chunks at 0, 22, 44 (the last ends at 78).
+    let motions = synthesize(m, &mut recorder, &features(70), &[5], Smoothing::None).expect("runs");
+    assert_eq!(recorder.calls.len(), chunk_count(70, 34, 22));
+    assert_eq!(recorder.calls.len(), 3);
+    for (k, call) in recorder.calls.iter().enumerate().skip(1) {
+        // Chunk k's seed is chunk k - 1's frames 22..26 (value k + 0.22 ..), not its last 4.
+        for t in 0..4 {
+            let want = k as f32 + (22 + t) as f32 / 100.0;
+            assert!(
+                (call[0].seed[t * 36 + 7] - want).abs() < 1e-6,
+                "chunk {k} seed {t}"
+            );
+        }
+    }
+    let denorm = |v: f32| v * m.motion.std[7] + m.motion.mean[7];
+    let shown: Vec<f32> = motions[0].iter().map(|pose| pose[7]).collect();
+    // Frames 22..26 show chunk 0's frames (chunk 1's seed), 26.. chunk 1's own from its
+    // frame 4 on, although chunk 0 generated frames up to 33.
+    for (t, v) in shown.iter().enumerate().take(26).skip(22) {
+        assert!(
+            (v - denorm(1.0 + t as f32 / 100.0)).abs() < 1e-6,
+            "frame {t}"
+        );
+    }
+    assert!((shown[26] - denorm(2.0 + 0.04)).abs() < 1e-6);
+    assert!(
+        (shown[47] - denorm(2.0 + 0.25)).abs() < 1e-6,
+        "chunk 1's seed for chunk 2"
+    );
+    assert!((shown[48] - denorm(3.0 + 0.04)).abs() < 1e-6);
+    assert!((shown[69] - denorm(3.0 + 0.25)).abs() < 1e-6);
+}
+
+#[test]
 fn seeds_reproduce_and_differ_with_the_reference_generator() {
     let model = tiny();
     let mut cpu = CpuGenerator::new(model.weights.clone());

@@ -3,7 +3,7 @@
 //! `gesture_model::synth::synthesize` calls a synchronous generator in a loop. In the browser
 //! the GPU answers through a promise (a buffer mapping resolves only after control returns to
 //! the event loop), and live input arrives a few frames at a time, so this module turns the same
-//! algorithm (docs/DESIGN.md 5: 34-frame chunks, hop 30, the previous chunk's last 4 raw frames as
+//! algorithm (docs/DESIGN.md 5: 34-frame chunks every `chunk.hop_frames`, the previous chunk's raw frames as
 //! seed, cross-fade 0.8 / 0.6 / 0.4 / 0.2, de-normalisation) into a state machine: ask
 //! [`ChunkedSynthesis::next_inputs`], run them however, hand the outputs to
 //! [`ChunkedSynthesis::accept`]. Frames become final as soon as no later chunk can change them.
@@ -309,23 +309,23 @@ mod tests {
     fn equals_synthesize_for_files_and_streams() {
         let model = Model::bundled().expect("bundled model loads");
         let mut generator = CpuGenerator::new(model.weights.clone());
+        // The authors' grid and a shorter hop; two takes in a batch and one chained sequence;
         // 1 chunk exactly, a padded last chunk, and a long take.
-        for frames in [34, 95, 130] {
+        let cases = [30, 22]
+            .into_iter()
+            .flat_map(|hop| [&[7u64, 8][..], &[7][..]].map(|seeds| (hop, seeds)))
+            .flat_map(|(hop, seeds)| [34, 95, 130].map(|frames| (hop, seeds, frames)));
+        for (hop, seeds, frames) in cases {
+            let mut manifest = model.manifest.clone();
+            manifest.chunk.hop_frames = hop;
             let feats = features(frames);
-            let seeds = [7, 8];
-            let want = synthesize(
-                &model.manifest,
-                &mut generator,
-                &feats,
-                &seeds,
-                Smoothing::None,
-            )
-            .expect("reference synthesis");
-            let mut file = ChunkedSynthesis::for_file(&model.manifest, &feats, &seeds)
-                .expect("features are finite");
+            let want = synthesize(&manifest, &mut generator, &feats, seeds, Smoothing::None)
+                .expect("reference synthesis");
+            let mut file =
+                ChunkedSynthesis::for_file(&manifest, &feats, seeds).expect("features are finite");
             drive(&mut file, &mut generator);
             // The same features arriving 7 frames at a time, as from a microphone.
-            let mut live = ChunkedSynthesis::new(&model.manifest, &seeds);
+            let mut live = ChunkedSynthesis::new(&manifest, seeds);
             let mut final_so_far = 0;
             for part in feats.chunks(7) {
                 live.push_features(part).expect("finite");
@@ -341,8 +341,9 @@ mod tests {
             assert_eq!(file.final_frames(), frames);
             assert_eq!(live.final_frames(), frames);
             for (take, expected) in want.iter().enumerate() {
-                assert_eq!(&file.motion(take, 0, frames), expected, "file take {take}");
-                assert_eq!(&live.motion(take, 0, frames), expected, "live take {take}");
+                let case = format!("hop {hop}, {frames} frames, take {take}");
+                assert_eq!(&file.motion(take, 0, frames), expected, "file, {case}");
+                assert_eq!(&live.motion(take, 0, frames), expected, "live, {case}");
             }
         }
     }
@@ -351,18 +352,27 @@ mod tests {
     fn provisional_motion_shows_a_chunk_as_its_canonical_placement_does() {
         let model = Model::bundled().expect("bundled model loads");
         let mut generator = CpuGenerator::new(model.weights.clone());
-        for overlap in [Overlap::Crossfade, Overlap::Seed] {
+        for (overlap, hop) in [
+            (Overlap::Crossfade, 30),
+            (Overlap::Seed, 30),
+            (Overlap::Seed, 22),
+        ] {
             let mut manifest = model.manifest.clone();
             manifest.chunk.overlap = overlap;
+            manifest.chunk.hop_frames = hop;
             let feats = features(70);
             let mut s = ChunkedSynthesis::for_file(&manifest, &feats, &[3]).expect("finite");
             for k in 0..2 {
                 let inputs = s.next_inputs().expect("a chunk is ready");
                 let out = generator.generate(&inputs).expect("generator runs");
-                let (from, to) = (k * 30, k * 30 + 34);
+                let (from, to) = (k * hop, k * hop + 34);
                 let shown = s.provisional_motion(0, &out[0], from, to).expect("fits");
                 s.accept(&out).expect("outputs fit");
-                assert_eq!(shown, s.motion(0, from, to), "{overlap:?} chunk {k}");
+                assert_eq!(
+                    shown,
+                    s.motion(0, from, to),
+                    "{overlap:?} hop {hop} chunk {k}"
+                );
             }
         }
     }

@@ -2,7 +2,7 @@
 //!
 //! [`ChunkedSynthesis`] can only finalise a chunk's frames once all 34 frames of its audio are
 //! heard, so live motion would trail the voice by a whole hop (1.5 s). Here the chunks stay
-//! on the same grid (34 frames, hop 30, seeds from the previous canonical chunk), but every
+//! on the same grid (34 frames every `chunk.hop_frames`, seeds from the previous canonical chunk), but every
 //! `every_frames` new feature frames the chunk being heard is also run *provisionally*: with
 //! the audio heard so far and the training mean (normalised 0) for the rest. The frames up to
 //! `lookahead_frames` before the newest one are shown from the newest such estimate; a frame

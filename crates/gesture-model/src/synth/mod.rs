@@ -1,11 +1,15 @@
 //! Chunked synthesis of motion for any length of audio features (docs/DESIGN.md 5).
 //!
-//! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames, hop 30). Its seed
-//! poses are the previous chunk's last `seed_frames` (4) raw outputs, all zero (the normalised
-//! mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the previous
-//! chunk's weights 0.8, 0.6, 0.4, 0.2, or, with [`Overlap::Seed`], are the previous chunk's
-//! frames (and the first chunk, with no seed to show, holds its first generated frame over its
-//! seed frames). Past the end of the audio the last feature frame is repeated and the motion is
+//! Chunk `k` covers frames `k * hop .. k * hop + chunk_frames` (34 frames; the manifest's
+//! `chunk.hop_frames`, 30 on the authors' grid, at most `chunk_frames - seed_frames`). Its seed
+//! poses are the previous chunk's raw outputs at the frames where it starts, `hop .. hop +
+//! seed_frames` of the previous chunk (its last 4 on the authors' grid), all zero (the
+//! normalised mean pose) for the first chunk. The 4 overlapping frames are cross-faded with the
+//! previous chunk's weights 0.8, 0.6, 0.4, 0.2, or, with [`Overlap::Seed`], are the previous
+//! chunk's frames (and the first chunk, with no seed to show, holds its first generated frame
+//! over its seed frames); from its first generated frame on, a chunk's own frames replace
+//! whatever the previous chunk left there (with a hop shorter than 30, the previous chunk's
+//! later frames). Past the end of the audio the last feature frame is repeated and the motion is
 //! cut to the audio's length. Then the motion is de-normalised with
 //! the manifest's statistics and optionally smoothed.
 //!
@@ -203,7 +207,10 @@ pub fn synthesize(
         }
         Ok(())
     };
-    if let [seed] = seeds {
+    // A chained sequence seeds each chunk with the previous one's last frames, which are the
+    // frames where the next chunk starts only on the authors' grid.
+    let last_frames_seed = hop + seed_frames == chunk;
+    if let (true, [seed]) = (last_frames_seed, seeds) {
         // One sequence: the generator gets the whole chain at once (a GPU keeps it on the
         // device); the seeds it derives are the ones `place_chunk` would write.
         let sequence: Vec<SequenceChunk> = (0..chunks)
