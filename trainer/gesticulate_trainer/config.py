@@ -255,6 +255,11 @@ def _check(config: Config) -> None:
         problems.append("train.critic_warmup must be 0 or positive")
     if t.gp_batch < 0:
         problems.append("train.gp_batch must be 0 (the whole batch) or positive")
+    if not 0 <= m.hop_frames <= m.chunk_frames - m.seed_frames:
+        problems.append(
+            "model.hop_frames must be 0 (chunk_frames - seed_frames) or at most "
+            f"{m.chunk_frames - m.seed_frames}, not {m.hop_frames}"
+        )
     if not 0 <= m.dropout < 1:
         problems.append("model.dropout must be within [0, 1)")
     n = len(d.features)

@@ -131,7 +131,7 @@ def manifest_dict(
         "chunk": {
             "chunk_frames": config.chunk_frames,
             "seed_frames": config.seed_frames,
-            "hop_frames": config.chunk_frames - config.seed_frames,
+            "hop_frames": config.hop,
             "overlap": config.overlap,
         },
         "architecture": config.to_dict(),
@@ -219,8 +219,12 @@ def load_exported(manifest_path: Path) -> tuple[Generator, dict[str, Any]]:
     from safetensors.torch import load_file
 
     manifest = json.loads(manifest_path.read_text())
-    overlap = manifest["chunk"].get("overlap", GeneratorConfig.overlap)
-    config = GeneratorConfig(**manifest["architecture"], overlap=overlap)
+    chunk = manifest["chunk"]
+    config = GeneratorConfig(
+        **manifest["architecture"],
+        overlap=chunk.get("overlap", GeneratorConfig.overlap),
+        hop_frames=int(chunk["hop_frames"]),
+    )
     weights = load_file(str(manifest_path.parent / manifest["weights_file"]))
     model = Generator(config)
     model.load_state_dict({k: v.to(torch.float32) for k, v in weights.items()})

@@ -42,15 +42,27 @@ class GeneratorConfig:
     # must continue from its seed exactly (training then judges fakes with their seed frames
     # replaced by the seed). Not part of the weights: the manifest's `chunk.overlap`.
     overlap: str = "crossfade"
+    # Frames from one chunk's start to the next in synthesis; 0 means chunk_frames -
+    # seed_frames, the authors' grid. A shorter hop shows only each chunk's earlier frames (the
+    # next chunk takes over from its first generated frame), so a window's last frames, which
+    # see little audio after them, are never shown. Not part of the weights: the manifest's
+    # `chunk.hop_frames`.
+    hop_frames: int = 0
 
     @property
     def gru_input(self) -> int:
         return self.audio_out + self.noise_out + self.pose_dim
 
+    @property
+    def hop(self) -> int:
+        """The synthesis hop in frames (`hop_frames`, or the authors' grid for 0)."""
+        return self.hop_frames or self.chunk_frames - self.seed_frames
+
     def to_dict(self) -> dict[str, int | float]:
-        """The manifest's `architecture` (the widths; `overlap` goes into its `chunk`)."""
+        """The manifest's `architecture` (the widths; `overlap` and the hop go into its
+        `chunk`)."""
         out = asdict(self)
-        del out["overlap"]
+        del out["overlap"], out["hop_frames"]
         return out
 
 

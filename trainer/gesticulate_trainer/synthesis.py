@@ -1,7 +1,9 @@
 """Chunked synthesis of long sequences with a trained generator, as the product does it.
 
-docs/DESIGN.md 5: chunks of 34 frames every 30; chunk k's seed holds the last 4 frames of chunk k-1
-(all zero for chunk 0); the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
+docs/DESIGN.md 5: chunks of 34 frames every `hop` (30, or `GeneratorConfig.hop_frames`); chunk
+k's seed holds chunk k-1's 4 frames where chunk k starts (its last 4 on the authors' grid; all
+zero for chunk 0); each chunk's frames from its first generated one on replace what the chunk
+before left there; the 4 overlapping frames are cross-faded with weights 0.8, 0.6, 0.4, 0.2
 on the previous chunk (in general (s - i) / (s + 1) for overlap frame i of s), or, for a model
 trained with `overlap = "seed"`, are the previous chunk's own frames (weight 1); such a model's
 first chunk holds its frame s over frames 0 .. s - 1, where it has no seed to show. One noise
@@ -22,10 +24,11 @@ from gesticulate_trainer.model import Generator
 from gesticulate_trainer.skeleton import FPS
 
 
-def chunk_count(frames: int, chunk_frames: int, seed_frames: int) -> int:
-    """Chunks needed to cover `frames` frames (at least one)."""
-    hop = chunk_frames - seed_frames
-    return max(1, math.ceil((frames - seed_frames) / hop))
+def chunk_count(frames: int, chunk_frames: int, seed_frames: int, hop: int = 0) -> int:
+    """Chunks needed to cover `frames` frames (at least one), every `hop` frames (0: the
+    authors' grid, chunk_frames - seed_frames)."""
+    hop = hop or chunk_frames - seed_frames
+    return 1 + max(0, math.ceil((frames - chunk_frames) / hop))
 
 
 def overlap_weights(seed_frames: int, overlap: str = "crossfade") -> np.ndarray:
@@ -64,12 +67,11 @@ def synthesize(
     baseline). The generator runs in eval mode (no dropout) and is left in the mode it was in.
     """
     c = generator.config
-    t, s = c.chunk_frames, c.seed_frames
-    hop = t - s
-    counts = [chunk_count(len(a), t, s) for a in audio]
+    t, s, hop = c.chunk_frames, c.seed_frames, c.hop
+    counts = [chunk_count(len(a), t, s, hop) for a in audio]
     most = max(counts)
     batch = len(audio)
-    padded = np.zeros((batch, most * hop + s, c.audio_dim), dtype=np.float32)
+    padded = np.zeros((batch, (most - 1) * hop + t, c.audio_dim), dtype=np.float32)
     for i, a in enumerate(audio):
         padded[i, : len(a)] = a
         padded[i, len(a) :] = a[-1]  # hold the last frame over the padding
@@ -88,7 +90,7 @@ def synthesize(
         out = generator(audio_t[:, k * hop : k * hop + t], z[:, k], seed)
         chunks.append(out)
         seed = torch.zeros_like(seed)
-        seed[:, :s] = out[:, -s:]
+        seed[:, :s] = out[:, hop : hop + s]
     generator.train(was_training)
     if c.overlap == "seed":  # the first chunk as it is shown: it holds its frame s
         is_first = torch.ones(batch, dtype=torch.bool, device=device)
@@ -96,11 +98,11 @@ def synthesize(
     w = torch.tensor(overlap_weights(s, c.overlap), dtype=torch.float32, device=device)[
         None, :, None
     ]
-    motion = torch.zeros(batch, most * hop + s, c.pose_dim, device=device)
+    motion = torch.zeros(batch, (most - 1) * hop + t, c.pose_dim, device=device)
     motion[:, :t] = chunks[0]
     for k in range(1, most):
         a = k * hop
-        motion[:, a : a + s] = w * chunks[k - 1][:, -s:] + (1.0 - w) * chunks[k][:, :s]
+        motion[:, a : a + s] = w * chunks[k - 1][:, hop : hop + s] + (1.0 - w) * chunks[k][:, :s]
         motion[:, a + s : a + t] = chunks[k][:, s:]
     result = motion.cpu().numpy()
     return [result[i, : len(a)] for i, a in enumerate(audio)]

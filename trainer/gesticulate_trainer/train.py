@@ -268,10 +268,11 @@ def init_from_export(
         exported, manifest = load_exported(manifest_path)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise TrainError(f"train.init_generator: cannot read {manifest_path}: {error}") from error
-    # Dropout and the overlap are training choices, not shapes: a fine-tuning run may change
-    # them.
+    # Dropout, the overlap and the hop are training or synthesis choices, not shapes: a
+    # fine-tuning run may change them.
     own = generator.config
-    if replace(exported.config, dropout=own.dropout, overlap=own.overlap) != own:
+    choices = {"dropout": own.dropout, "overlap": own.overlap, "hop_frames": own.hop_frames}
+    if replace(exported.config, **choices) != own:
         raise TrainError(
             f"train.init_generator: {manifest_path} has architecture {exported.config}, "
             f"this run's model section gives {generator.config}"
@@ -394,7 +395,7 @@ class Trainer:
         # one chunk plus one hop, the previous chunk and the chunk trained on overlapping by the
         # seed frames, as they do in synthesis.
         m = config.model
-        self.hop = m.chunk_frames - m.seed_frames
+        self.hop = config.generator_config().hop
         self.sampler = WindowSampler(
             self.train_split,
             self.stats,
@@ -499,7 +500,7 @@ class Trainer:
                     self._noise(int(own.sum())),
                     seed_poses(motion[own, :frames], torch.zeros_like(first[own]), s),
                 )
-            seed[own, :s] = previous[:, self.hop :]
+            seed[own, :s] = previous[:, self.hop : self.hop + s]
         return cur_audio, real, first, seed, last_chunk(rest)
 
     def _live_consistency(

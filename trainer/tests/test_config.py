@@ -73,6 +73,7 @@ def test_overrides_are_typed():
         ("train.objective=gan", "train.objective must be one of"),
         ("train.gp_alpha=pixel", "train.gp_alpha must be one of"),
         ("model.overlap=blend", "model.overlap must be one of"),
+        ("model.hop_frames=31", "model.hop_frames must be 0"),
         ('data.features=["f0_semitone"]', "data.features must be a prefix"),
         ("train.steps", "expected section.key=value"),
         ("model.critic_channels=[1, 2]", "model.critic_channels must be 6"),

@@ -69,6 +69,31 @@ def test_a_seed_overlap_model_shows_the_previous_chunk_over_the_overlap():
     np.testing.assert_array_equal(overlap_weights(4, "seed"), np.ones(4))
 
 
+def test_a_short_hop_seeds_from_where_the_next_chunk_starts_and_shows_it_from_there():
+    torch.manual_seed(0)
+    model = Generator(replace(TINY_CONFIG, overlap="seed", hop_frames=22)).eval()
+    audio = np.random.default_rng(0).normal(size=(70, 3)).astype(np.float32)
+    (out,) = synthesize(model, [audio], torch.Generator().manual_seed(3))
+    assert chunk_count(70, 34, 4, 22) == 3  # chunks at 0, 22 and 44 reach frame 78 >= 70
+    # Redo it by hand: chunk k sees audio[22k : 22k + 34], its seed is chunk k - 1's frames
+    # 22 .. 26, and it is shown from its frame 4 on until chunk k + 1 takes over.
+    g = torch.Generator().manual_seed(3)
+    z = torch.randn(3, 20, generator=g)
+    padded = np.concatenate([audio, np.repeat(audio[-1:], 8, axis=0)])
+    seed = torch.zeros(1, 34, 36)
+    chunks = []
+    with torch.no_grad():
+        for k in range(3):
+            a = torch.from_numpy(padded[None, 22 * k : 22 * k + 34])
+            chunks.append(model(a, z[k : k + 1], seed)[0].numpy())
+            seed = torch.zeros(1, 34, 36)
+            seed[0, :4] = torch.from_numpy(chunks[-1][22:26])
+    np.testing.assert_array_equal(out[:4], np.repeat(chunks[0][4:5], 4, axis=0))
+    np.testing.assert_allclose(out[4:26], chunks[0][4:26], atol=1e-6)
+    np.testing.assert_allclose(out[26:48], chunks[1][4:26], atol=1e-6)
+    np.testing.assert_allclose(out[48:70], chunks[2][4:26], atol=1e-6)
+
+
 def test_mode_coverage_metrics_on_known_motion():
     speeds = [np.array([1.0, 2.0, 10.0, 20.0]), np.array([0.0, 50.0])]
     masks = [np.array([True, True, True, False]), np.array([True, True])]

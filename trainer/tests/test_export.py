@@ -66,6 +66,7 @@ def test_export_refuses_without_a_source(tmp_path):
 
 def test_manifest_hop_follows_the_chunk_layout(tmp_path):
     config = dataclasses.replace(TINY_CONFIG, chunk_frames=24, seed_frames=6, overlap="seed")
+    shorter = dataclasses.replace(config, hop_frames=11)
     model = random_generator(config, 0)
     stats = NormStats.placeholder(config.audio_dim, config.pose_dim)
     provenance = Provenance(kind="random-init", note="test")
@@ -78,3 +79,8 @@ def test_manifest_hop_follows_the_chunk_layout(tmp_path):
         "overlap": "seed",
     }
     assert load_exported(paths["manifest"])[0].config.overlap == "seed"
+    # A shorter synthesis hop goes into the manifest's chunk (not the architecture) and back.
+    paths = export_generator(random_generator(shorter, 0), stats, provenance, tmp_path, "h")
+    manifest = json.loads(paths["manifest"].read_text())
+    assert manifest["chunk"]["hop_frames"] == 11 and "hop_frames" not in manifest["architecture"]
+    assert load_exported(paths["manifest"])[0].config.hop == 11
