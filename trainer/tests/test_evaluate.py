@@ -21,6 +21,26 @@ from gesticulate_trainer.train import train
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 
+def chunks_by_hand(
+    model: Generator, audio: np.ndarray, noise: torch.Generator, hop: int, count: int
+) -> list[np.ndarray]:
+    """The chunks synthesis chains, one by one: chunk k sees audio[hop k : hop k + 34] (the
+    last frame repeated past the end), noise drawn in order, and chunk k - 1's frames
+    hop .. hop + 4 as its seed (zero for chunk 0)."""
+    z = torch.randn(count, 20, generator=noise)
+    padding = max(0, (count - 1) * hop + 34 - len(audio))
+    padded = np.concatenate([audio, np.repeat(audio[-1:], padding, axis=0)])
+    seed = torch.zeros(1, 34, 36)
+    chunks = []
+    with torch.no_grad():
+        for k in range(count):
+            a = torch.from_numpy(padded[None, hop * k : hop * k + 34])
+            chunks.append(model(a, z[k : k + 1], seed)[0].numpy())
+            seed = torch.zeros(1, 34, 36)
+            seed[0, :4] = torch.from_numpy(chunks[-1][hop : hop + 4])
+    return chunks
+
+
 def test_synthesis_chains_chunks_and_crossfades_the_overlap():
     torch.manual_seed(0)
     model = Generator(TINY_CONFIG).eval()
@@ -29,17 +49,7 @@ def test_synthesis_chains_chunks_and_crossfades_the_overlap():
     assert out.shape == (100, 36)
     assert chunk_count(100, 34, 4) == 4  # 4 + 4 * 30 >= 100 frames
     # Redo it by hand: chunk k sees audio[30k : 30k + 34] and the last 4 frames of chunk k - 1.
-    g = torch.Generator().manual_seed(3)
-    z = torch.randn(4, 20, generator=g)
-    padded = np.concatenate([audio, np.repeat(audio[-1:], 24, axis=0)])
-    seed = torch.zeros(1, 34, 36)
-    chunks = []
-    with torch.no_grad():
-        for k in range(4):
-            a = torch.from_numpy(padded[None, 30 * k : 30 * k + 34])
-            chunks.append(model(a, z[k : k + 1], seed)[0].numpy())
-            seed = torch.zeros(1, 34, 36)
-            seed[0, :4] = torch.from_numpy(chunks[-1][-4:])
+    chunks = chunks_by_hand(model, audio, torch.Generator().manual_seed(3), hop=30, count=4)
     w = overlap_weights(4)[:, None]
     np.testing.assert_allclose(w[:, 0], [0.8, 0.6, 0.4, 0.2])
     np.testing.assert_allclose(out[:30], chunks[0][:30], atol=1e-6)
@@ -77,17 +87,7 @@ def test_a_short_hop_seeds_from_where_the_next_chunk_starts_and_shows_it_from_th
     assert chunk_count(70, 34, 4, 22) == 3  # chunks at 0, 22 and 44 reach frame 78 >= 70
     # Redo it by hand: chunk k sees audio[22k : 22k + 34], its seed is chunk k - 1's frames
     # 22 .. 26, and it is shown from its frame 4 on until chunk k + 1 takes over.
-    g = torch.Generator().manual_seed(3)
-    z = torch.randn(3, 20, generator=g)
-    padded = np.concatenate([audio, np.repeat(audio[-1:], 8, axis=0)])
-    seed = torch.zeros(1, 34, 36)
-    chunks = []
-    with torch.no_grad():
-        for k in range(3):
-            a = torch.from_numpy(padded[None, 22 * k : 22 * k + 34])
-            chunks.append(model(a, z[k : k + 1], seed)[0].numpy())
-            seed = torch.zeros(1, 34, 36)
-            seed[0, :4] = torch.from_numpy(chunks[-1][22:26])
+    chunks = chunks_by_hand(model, audio, torch.Generator().manual_seed(3), hop=22, count=3)
     np.testing.assert_array_equal(out[:4], np.repeat(chunks[0][4:5], 4, axis=0))
     np.testing.assert_allclose(out[4:26], chunks[0][4:26], atol=1e-6)
     np.testing.assert_allclose(out[26:48], chunks[1][4:26], atol=1e-6)
