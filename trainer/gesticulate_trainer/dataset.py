@@ -33,6 +33,10 @@ class Split:
         a, b = int(self.offsets[index]), int(self.offsets[index + 1])
         return self.audio[a:b], self.motion[a:b]
 
+    def file_labels(self, index: int) -> np.ndarray:
+        """The per-frame gesture-family labels of file `index` (-1 where unknown)."""
+        return self.labels[int(self.offsets[index]) : int(self.offsets[index + 1])]
+
     def windows(self, length: int, hop: int) -> Iterator[tuple[int, int]]:
         """(start, end) frame ranges of `length` frames every `hop` frames, never crossing files."""
         for i in range(len(self.file_ids)):

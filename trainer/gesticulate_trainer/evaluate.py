@@ -222,10 +222,7 @@ class FairReference:
         truth_motion = ground_truth(split, files)
         live = live_dims(truth_motion[0].shape[1], constant)
         truth = fair_spaces(truth_motion, live)
-        file_labels = [
-            split.labels[int(split.offsets[i]) : int(split.offsets[i + 1])]
-            for i in range(len(truth_motion))
-        ]
+        file_labels = [split.file_labels(i) for i in range(len(truth_motion))]
         frame_labels = np.concatenate(file_labels)
         labels = {
             "rotations": frame_labels,
@@ -259,11 +256,11 @@ class FairReference:
         m = config.eval.kde_max_frames
         gen = fair_spaces(motions, self.live)
         return {
-            s: kde.log_density(
+            s: kde.fixed_bandwidth_score(
                 kde.even_subsample(gen[s], m),
                 kde.even_subsample(self.truth[s], m),
                 self.bandwidths[s],
-            )
+            ).log_likelihoods
             for s in SPACES
         }
 

@@ -15,7 +15,7 @@ Kernel: isotropic N(0, h^2 I), so log p(q) = logsumexp_j(-|q - x_j|^2 / 2h^2) - 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -196,11 +196,13 @@ def even_subsample(x: np.ndarray, max_rows: int) -> np.ndarray:
 @dataclass(frozen=True)
 class FixedScore:
     """Mean log-likelihood (nats per frame) of the query under the KDE at a given bandwidth,
-    and its standard error over query points."""
+    its standard error over query points, and each query point's log-likelihood (where a gap
+    lies, `evaluate.gap_by_family`)."""
 
     mean: float
     sem: float
     bandwidth: float
+    log_likelihoods: np.ndarray = field(repr=False, compare=False)
 
     def to_json(self) -> dict[str, float]:
         return {"mean": self.mean, "sem": self.sem, "bandwidth": self.bandwidth}
@@ -214,7 +216,7 @@ def fixed_bandwidth_score(fit: np.ndarray, query: np.ndarray, bandwidth: float) 
     """
     ll = log_density(fit, query, bandwidth)
     sem = float(ll.std(ddof=1) / math.sqrt(len(ll))) if len(ll) > 1 else float("nan")
-    return FixedScore(float(ll.mean()), sem, float(bandwidth))
+    return FixedScore(float(ll.mean()), sem, float(bandwidth), ll)
 
 
 def gaussian_expected_log_likelihood(sigma: float, bandwidth: float, dim: int) -> float:
