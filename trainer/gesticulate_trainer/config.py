@@ -123,6 +123,11 @@ class TrainConfig:
     # so motion there is not matched against the motion of unvoiced speech; 0 leaves them with
     # the other frames.
     speed_rest_s: float = 0.0
+    # Weight of the speed-tail loss (losses.speed_tail_loss: the fakes' fastest frames against
+    # the reals', linear in m/s, in the speed loss's groups); 0 leaves it out.
+    lambda_speed_tail: float = 0.0
+    # Where the speed-tail loss's tail starts: the fraction of each group's frames below it.
+    speed_tail_quantile: float = 0.8
     # Weight of the seam loss (losses.seam_loss): the fakes' accelerations around the first
     # generated frames against the reals', per dimension; 0 leaves it out, as the paper does.
     lambda_seam: float = 0.0
@@ -299,6 +304,10 @@ def _check(config: Config) -> None:
         problems.append("train.self_seed_fraction must be within [0, 1]")
     if not t.lambda_speed >= 0:  # also rejects NaN
         problems.append("train.lambda_speed must be 0 (off) or positive")
+    if not t.lambda_speed_tail >= 0:
+        problems.append("train.lambda_speed_tail must be 0 (off) or positive")
+    if not 0 <= t.speed_tail_quantile < 1:
+        problems.append("train.speed_tail_quantile must be within [0, 1)")
     if not t.lambda_seam >= 0:
         problems.append("train.lambda_seam must be 0 (off) or positive")
     if not t.speed_rest_s >= 0:

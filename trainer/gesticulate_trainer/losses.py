@@ -21,14 +21,23 @@ The seam loss (not in the paper; `train.lambda_seam`, 0 by default) compares the
 accelerations around the first generated frames with the reals', dimension by dimension: the
 generator copies its seed (the continuity loss) and then turns to its own motion, and without
 it that turn was a jerk no critic of whole windows removed.
+
+The speed-tail loss (not in the paper; `train.lambda_speed_tail`, 0 by default) is the same
+pairing of sorted speeds restricted to each group's fastest frames (above the reals'
+`train.speed_tail_quantile`), on a linear scale in metres per second: the log-scale loss
+hardly weighs a stroke's peak, and a W1 on linear speeds over every quantile pulled the slow
+frames into holds. This one only sees the strokes' peaks.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F  # noqa: N812 - the usual name
+
+CM_PER_M = 100.0
 
 CriticFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -129,6 +138,23 @@ def speed_distribution_loss(
         fake_sorted = torch.sort(fake_log[mask]).values
         real_sorted = torch.sort(real_log[mask]).values
         distances.append((fake_sorted - real_sorted).abs().mean())
+    return torch.stack(distances).mean()
+
+
+def speed_tail_loss(
+    fake_speed: torch.Tensor, real_speed: torch.Tensor, groups: torch.Tensor, quantile: float
+) -> torch.Tensor:
+    """Mean over `groups`' distinct values of the mean absolute difference, in m/s, between
+    the fake and the real frames' speeds (cm/s) ranked at or above `quantile` within that group
+    (the fastest ceil((1 - quantile) * n) of its n frames of each side, paired in order). All
+    three are (B, frames), as for `speed_distribution_loss`."""
+    distances = []
+    for value in torch.unique(groups):
+        mask = groups == value
+        fake_sorted = torch.sort(fake_speed[mask]).values
+        real_sorted = torch.sort(real_speed[mask]).values
+        tail = max(1, math.ceil((1.0 - quantile) * len(real_sorted) - 1e-9))
+        distances.append((fake_sorted[-tail:] - real_sorted[-tail:]).abs().mean() / CM_PER_M)
     return torch.stack(distances).mean()
 
 

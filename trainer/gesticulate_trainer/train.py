@@ -190,15 +190,10 @@ class SpeedFrames:
         """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims)."""
         return motion_stats.effector_speed_torch(motion * self.std + self.mean, self.FLOOR_CM2)
 
-    def loss(
-        self,
-        fake: torch.Tensor,
-        real: torch.Tensor,
-        audio: torch.Tensor,
-        rest: torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        """The speed-distribution loss of a batch; frames where `rest` (B, frames) is true
-        form a class of their own beside voiced speech and the other frames."""
+    def groups(self, audio: torch.Tensor, rest: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, frames - 1) group of each speed frame: voiced speech, the other frames, and
+        frames where `rest` (B, frames) is true as a class of their own, each split by
+        position in the window when position bins are set."""
         if self.voiced_col >= 0:
             voiced = audio[:, 1:, self.voiced_col] * self.voiced_std + self.voiced_mean >= 0.5
         else:
@@ -210,9 +205,26 @@ class SpeedFrames:
             groups = torch.where(rest[:, 1:].to(groups.device), 2, groups)
         if self.position_bins is not None:
             groups = groups * self.bin_count + self.position_bins[None, : groups.shape[1]]
+        return groups
+
+    def loss(
+        self,
+        fake: torch.Tensor,
+        real: torch.Tensor,
+        audio: torch.Tensor,
+        rest: torch.Tensor | None = None,
+        tail_quantile: float | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The speed-distribution loss of a batch, and the speed-tail loss at `tail_quantile`
+        (None: not computed), both in the groups of `groups`."""
+        groups = self.groups(audio, rest)
         with torch.no_grad():
             real_speed = self.speeds(real)
-        return losses.speed_distribution_loss(self.speeds(fake), real_speed, groups)
+        fake_speed = self.speeds(fake)
+        distribution = losses.speed_distribution_loss(fake_speed, real_speed, groups)
+        if tail_quantile is None:
+            return distribution, None
+        return distribution, losses.speed_tail_loss(fake_speed, real_speed, groups, tail_quantile)
 
     @staticmethod
     def position_bins(chunk_frames: int, seed_frames: int, bins: int) -> torch.Tensor | None:
@@ -591,11 +603,16 @@ class Trainer:
         # keeping them on the seed keeps the recurrence's start where the seed is.
         continuity = losses.continuity_loss(raw, seed, s, mask=~first)
         loss_g = adversarial + t.lambda_continuity * continuity
-        if t.lambda_speed > 0:
+        if t.lambda_speed > 0 or t.lambda_speed_tail > 0:
             # `rest` is all false unless train.speed_rest_s is set (rest_mask).
-            speed = self._speed_frames.loss(fake, real, audio, rest)
-            loss_g = loss_g + t.lambda_speed * speed
-            out["speed"] = speed.item()
+            tail_q = t.speed_tail_quantile if t.lambda_speed_tail > 0 else None
+            speed, tail = self._speed_frames.loss(fake, real, audio, rest, tail_q)
+            if t.lambda_speed > 0:
+                loss_g = loss_g + t.lambda_speed * speed
+                out["speed"] = speed.item()
+            if tail is not None:
+                loss_g = loss_g + t.lambda_speed_tail * tail
+                out["speed_tail"] = tail.item()
         if t.lambda_seam > 0:
             seam = losses.seam_loss(fake, real, s)
             loss_g = loss_g + t.lambda_seam * seam

@@ -166,6 +166,30 @@ def test_speed_distribution_loss_pulls_fake_speeds_towards_the_reals():
     assert (fake.grad > 0).all()
 
 
+def test_speed_tail_loss_compares_only_each_groups_fastest_frames_in_m_per_s():
+    # Ten frames per group, speeds 0..90 cm/s; at quantile 0.8 the tail is the top two.
+    real = torch.arange(0.0, 100.0, 10.0).repeat(2)[None]
+    groups = torch.cat([torch.zeros(10), torch.ones(10)]).long()[None]
+    fake = real.clone()
+    fake[0, :8] += 500.0  # group 0's slow frames, now the fastest: its tail is them
+    fake[0, 18:] -= 40.0  # group 1's two fastest frames, now 40 and 50 cm/s
+    loss = losses.speed_tail_loss(fake, real, groups, 0.8)
+    # Group 0: fake tail 560, 570 against 80, 90 -> 4.8 m/s; group 1: 60, 70 -> 0.2 m/s.
+    torch.testing.assert_close(loss, torch.tensor((4.8 + 0.2) / 2), rtol=0.0, atol=1e-5)
+    # Moving the frames below the tail changes nothing.
+    slow = real.clone()
+    slow[0, :8] = 0.0
+    torch.testing.assert_close(losses.speed_tail_loss(slow, real, groups, 0.8), torch.tensor(0.0))
+    assert losses.speed_distribution_loss(slow, real, groups) > 0
+
+
+def test_speed_tail_loss_pushes_slow_peaks_up():
+    real = torch.linspace(0.0, 120.0, 16)[None]
+    fake = (real * 0.6).requires_grad_(True)
+    losses.speed_tail_loss(fake, real, torch.zeros(1, 16, dtype=torch.long), 0.75).backward()
+    assert (fake.grad[0, -4:] < 0).all() and (fake.grad[0, :-4] == 0).all()
+
+
 def test_live_consistency_loss_is_the_mean_absolute_difference_over_shown_frames():
     full = torch.zeros(2, 6, 3)
     live = torch.zeros(2, 6, 3)
