@@ -128,6 +128,14 @@ class TrainConfig:
     lambda_speed_tail: float = 0.0
     # Where the speed-tail loss's tail starts: the fraction of each group's frames below it.
     speed_tail_quantile: float = 0.8
+    # Prosody augmentation of each training window (augment.ProsodyAugment), all off at 0: a
+    # gain within +-augment_gain_db on power_db; for half the windows a noise floor drawn up to
+    # augment_noise_floor_db (dBFS, negative; 0 is off); f0_semitone shifted within
+    # +-augment_f0_shift_semitones and its deviations scaled within [1/spread, spread].
+    augment_gain_db: float = 0.0
+    augment_noise_floor_db: float = 0.0
+    augment_f0_shift_semitones: float = 0.0
+    augment_f0_spread: float = 1.0
     # Weight of the seam loss (losses.seam_loss): the fakes' accelerations around the first
     # generated frames against the reals', per dimension; 0 leaves it out, as the paper does.
     lambda_seam: float = 0.0
@@ -308,6 +316,14 @@ def _check(config: Config) -> None:
         problems.append("train.lambda_speed_tail must be 0 (off) or positive")
     if not 0 <= t.speed_tail_quantile < 1:
         problems.append("train.speed_tail_quantile must be within [0, 1)")
+    if not t.augment_gain_db >= 0:
+        problems.append("train.augment_gain_db must be 0 (off) or positive")
+    if not -80 < t.augment_noise_floor_db <= 0:
+        problems.append("train.augment_noise_floor_db must be 0 (off) or within (-80, 0) dBFS")
+    if not t.augment_f0_shift_semitones >= 0:
+        problems.append("train.augment_f0_shift_semitones must be 0 (off) or positive")
+    if not t.augment_f0_spread >= 1:
+        problems.append("train.augment_f0_spread must be 1 (off) or more")
     if not t.lambda_seam >= 0:
         problems.append("train.lambda_seam must be 0 (off) or positive")
     if not t.speed_rest_s >= 0:

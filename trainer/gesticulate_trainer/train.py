@@ -48,6 +48,7 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from gesticulate_trainer import losses, motion_stats, scaling
+from gesticulate_trainer.augment import ProsodyAugment
 from gesticulate_trainer.checkpoint import load_checkpoint, save_checkpoint
 from gesticulate_trainer.config import Config, to_toml
 from gesticulate_trainer.dataset import Split, Stats, load_split, load_stats
@@ -102,14 +103,22 @@ class WindowSampler:
     """Training windows of one split: normalised audio and motion, and where windows may start."""
 
     def __init__(
-        self, split: Split, stats: Stats, features: int, chunk_frames: int, rest_frames: int = 0
+        self,
+        split: Split,
+        stats: Stats,
+        features: int,
+        chunk_frames: int,
+        rest_frames: int = 0,
+        augment: ProsodyAugment | None = None,
     ) -> None:
         self.chunk_frames = chunk_frames
-        audio = (split.audio[:, :features] - stats.audio_mean[:features]) / stats.audio_std[
-            :features
-        ]
+        self.augment = augment if augment is not None and augment.active else None
+        self.audio_mean = torch.from_numpy(stats.audio_mean[:features].astype(np.float32))
+        self.audio_std = torch.from_numpy(stats.audio_std[:features].astype(np.float32))
+        raw = torch.from_numpy(np.ascontiguousarray(split.audio[:, :features], dtype=np.float32))
+        # Raw features are kept when windows are augmented (before normalising), else normalised.
+        self.audio = raw if self.augment else (raw - self.audio_mean) / self.audio_std
         motion = (split.motion - stats.motion_mean) / stats.motion_std
-        self.audio = torch.from_numpy(np.ascontiguousarray(audio, dtype=np.float32))
         self.motion = torch.from_numpy(np.ascontiguousarray(motion, dtype=np.float32))
         starts, file_starts = [], []
         for i in range(len(split.file_ids)):
@@ -136,8 +145,12 @@ class WindowSampler:
             self.starts[rng.integers(0, len(self.starts), size)],
         )[part]
         index = torch.from_numpy(starts[:, None] + np.arange(self.chunk_frames)[None, :])
+        audio = self.audio[index]
+        if self.augment is not None:
+            audio = self.augment.apply(audio, rng)
+            audio = (audio - self.audio_mean) / self.audio_std
         return (
-            self.audio[index],
+            audio,
             self.motion[index],
             torch.from_numpy(first[part]),
             self.rest[index],
@@ -414,6 +427,12 @@ class Trainer:
             self.features,
             m.chunk_frames + (self.hop if t.self_seed_fraction > 0 else 0),
             rest_frames=int(round(t.speed_rest_s * FPS)),
+            augment=ProsodyAugment(
+                gain_db=t.augment_gain_db,
+                noise_floor_db=t.augment_noise_floor_db if t.augment_noise_floor_db < 0 else None,
+                f0_shift_semitones=t.augment_f0_shift_semitones,
+                f0_spread=t.augment_f0_spread,
+            ),
         )
         self.wgan = t.objective == "wgan"
         self._speed_frames = SpeedFrames(
