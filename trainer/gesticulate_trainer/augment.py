@@ -8,7 +8,7 @@ which gestures fit it:
 
 - a gain: `power_db` plus a uniform draw within +-`gain_db`;
 - a noise floor: `power_db` summed (as power) with a floor drawn uniformly between
-  `FLOOR_MIN_DB` and `noise_floor_db`, for half of the windows;
+  `FLOOR_MIN_DB` and `noise_floor_db` (negative dBFS; 0 is off), for half of the windows;
 - a pitch register: `f0_semitone` shifted by a uniform draw within +-`f0_shift_semitones`,
   and its deviations from the window's mean scaled by a log-uniform draw within
   [1 / `f0_spread`, `f0_spread`].
@@ -30,7 +30,7 @@ POWER_COL, F0_COL = 0, 1
 @dataclass(frozen=True)
 class ProsodyAugment:
     gain_db: float = 0.0
-    noise_floor_db: float | None = None
+    noise_floor_db: float = 0.0
     f0_shift_semitones: float = 0.0
     f0_spread: float = 1.0
 
@@ -38,7 +38,7 @@ class ProsodyAugment:
     def active(self) -> bool:
         return (
             self.gain_db > 0
-            or self.noise_floor_db is not None
+            or self.noise_floor_db < 0
             or self.f0_shift_semitones > 0
             or self.f0_spread > 1
         )
@@ -51,7 +51,7 @@ class ProsodyAugment:
         out = raw.clone()
         power = out[:, :, POWER_COL]
         power += (2 * draws[:, :1] - 1) * self.gain_db
-        if self.noise_floor_db is not None:
+        if self.noise_floor_db < 0:
             floor = FLOOR_MIN_DB + draws[:, 1:2] * (self.noise_floor_db - FLOOR_MIN_DB)
             floored = 10 * torch.log10(10 ** (power / 10) + 10 ** (floor / 10))
             power.copy_(torch.where(draws[:, 2:3] < 0.5, floored, power))

@@ -125,37 +125,55 @@ def continuity_loss(
     return (per_sample * weights).sum() / weights.sum().clamp(min=1.0)
 
 
+SortedSpeeds = list[tuple[torch.Tensor, torch.Tensor]]
+
+
+def sorted_by_group(
+    fake_speed: torch.Tensor, real_speed: torch.Tensor, groups: torch.Tensor
+) -> SortedSpeeds:
+    """Per distinct value of `groups`, the fake and the real frames' speeds in that group,
+    pooled over the batch and sorted (so that index i pairs the two sides' i-th quantiles).
+    All three are (B, frames); the speed losses below share one sorting."""
+    pairs = []
+    for value in torch.unique(groups):
+        mask = groups == value
+        pairs.append((torch.sort(fake_speed[mask]).values, torch.sort(real_speed[mask]).values))
+    return pairs
+
+
+def log_speed_distance(pairs: SortedSpeeds) -> torch.Tensor:
+    """Mean over groups of the 1-D Wasserstein-1 distance between log(1 + speed) of the fake
+    and the real frames (log1p keeps the sorted order)."""
+    distances = [(torch.log1p(f) - torch.log1p(r)).abs().mean() for f, r in pairs]
+    return torch.stack(distances).mean()
+
+
+def speed_tail_distance(pairs: SortedSpeeds, quantile: float) -> torch.Tensor:
+    """Mean over groups of the mean absolute difference, in m/s, between the fake and the real
+    frames' speeds (cm/s) ranked at or above `quantile` within the group (the fastest
+    ceil((1 - quantile) * n) of its n frames of each side, paired in order)."""
+    distances = []
+    for fake_sorted, real_sorted in pairs:
+        tail = max(1, math.ceil((1.0 - quantile) * len(real_sorted) - 1e-9))
+        distances.append((fake_sorted[-tail:] - real_sorted[-tail:]).abs().mean() / CM_PER_M)
+    return torch.stack(distances).mean()
+
+
 def speed_distribution_loss(
     fake_speed: torch.Tensor, real_speed: torch.Tensor, groups: torch.Tensor
 ) -> torch.Tensor:
     """Mean over `groups`' distinct values of the 1-D Wasserstein-1 distance between
     log(1 + speed) of fake and real frames in that group. All three are (B, frames); fake and
     real frames of a group are pooled over the batch and compared sorted."""
-    fake_log, real_log = torch.log1p(fake_speed), torch.log1p(real_speed)
-    distances = []
-    for value in torch.unique(groups):
-        mask = groups == value
-        fake_sorted = torch.sort(fake_log[mask]).values
-        real_sorted = torch.sort(real_log[mask]).values
-        distances.append((fake_sorted - real_sorted).abs().mean())
-    return torch.stack(distances).mean()
+    return log_speed_distance(sorted_by_group(fake_speed, real_speed, groups))
 
 
 def speed_tail_loss(
     fake_speed: torch.Tensor, real_speed: torch.Tensor, groups: torch.Tensor, quantile: float
 ) -> torch.Tensor:
-    """Mean over `groups`' distinct values of the mean absolute difference, in m/s, between
-    the fake and the real frames' speeds (cm/s) ranked at or above `quantile` within that group
-    (the fastest ceil((1 - quantile) * n) of its n frames of each side, paired in order). All
-    three are (B, frames), as for `speed_distribution_loss`."""
-    distances = []
-    for value in torch.unique(groups):
-        mask = groups == value
-        fake_sorted = torch.sort(fake_speed[mask]).values
-        real_sorted = torch.sort(real_speed[mask]).values
-        tail = max(1, math.ceil((1.0 - quantile) * len(real_sorted) - 1e-9))
-        distances.append((fake_sorted[-tail:] - real_sorted[-tail:]).abs().mean() / CM_PER_M)
-    return torch.stack(distances).mean()
+    """`speed_tail_distance` of the frames of each of `groups`' values, as for
+    `speed_distribution_loss`."""
+    return speed_tail_distance(sorted_by_group(fake_speed, real_speed, groups), quantile)
 
 
 def seam_loss(fake: torch.Tensor, real: torch.Tensor, seed_frames: int) -> torch.Tensor:

@@ -220,24 +220,29 @@ class SpeedFrames:
             groups = groups * self.bin_count + self.position_bins[None, : groups.shape[1]]
         return groups
 
+    def sorted_speeds(
+        self,
+        fake: torch.Tensor,
+        real: torch.Tensor,
+        audio: torch.Tensor,
+        rest: torch.Tensor | None = None,
+    ) -> losses.SortedSpeeds:
+        """The fake and the real windows' effector speeds sorted within each of `groups`'
+        groups, what the speed-distribution and speed-tail losses compare."""
+        with torch.no_grad():
+            real_speed = self.speeds(real)
+        return losses.sorted_by_group(self.speeds(fake), real_speed, self.groups(audio, rest))
+
     def loss(
         self,
         fake: torch.Tensor,
         real: torch.Tensor,
         audio: torch.Tensor,
         rest: torch.Tensor | None = None,
-        tail_quantile: float | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """The speed-distribution loss of a batch, and the speed-tail loss at `tail_quantile`
-        (None: not computed), both in the groups of `groups`."""
-        groups = self.groups(audio, rest)
-        with torch.no_grad():
-            real_speed = self.speeds(real)
-        fake_speed = self.speeds(fake)
-        distribution = losses.speed_distribution_loss(fake_speed, real_speed, groups)
-        if tail_quantile is None:
-            return distribution, None
-        return distribution, losses.speed_tail_loss(fake_speed, real_speed, groups, tail_quantile)
+    ) -> torch.Tensor:
+        """The speed-distribution loss of a batch; frames where `rest` (B, frames) is true
+        form a class of their own beside voiced speech and the other frames."""
+        return losses.log_speed_distance(self.sorted_speeds(fake, real, audio, rest))
 
     @staticmethod
     def position_bins(chunk_frames: int, seed_frames: int, bins: int) -> torch.Tensor | None:
@@ -429,7 +434,7 @@ class Trainer:
             rest_frames=int(round(t.speed_rest_s * FPS)),
             augment=ProsodyAugment(
                 gain_db=t.augment_gain_db,
-                noise_floor_db=t.augment_noise_floor_db if t.augment_noise_floor_db < 0 else None,
+                noise_floor_db=t.augment_noise_floor_db,
                 f0_shift_semitones=t.augment_f0_shift_semitones,
                 f0_spread=t.augment_f0_spread,
             ),
@@ -624,12 +629,13 @@ class Trainer:
         loss_g = adversarial + t.lambda_continuity * continuity
         if t.lambda_speed > 0 or t.lambda_speed_tail > 0:
             # `rest` is all false unless train.speed_rest_s is set (rest_mask).
-            tail_q = t.speed_tail_quantile if t.lambda_speed_tail > 0 else None
-            speed, tail = self._speed_frames.loss(fake, real, audio, rest, tail_q)
+            pairs = self._speed_frames.sorted_speeds(fake, real, audio, rest)
             if t.lambda_speed > 0:
+                speed = losses.log_speed_distance(pairs)
                 loss_g = loss_g + t.lambda_speed * speed
                 out["speed"] = speed.item()
-            if tail is not None:
+            if t.lambda_speed_tail > 0:
+                tail = losses.speed_tail_distance(pairs, t.speed_tail_quantile)
                 loss_g = loss_g + t.lambda_speed_tail * tail
                 out["speed_tail"] = tail.item()
         if t.lambda_seam > 0:

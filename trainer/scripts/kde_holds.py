@@ -74,10 +74,9 @@ def main() -> None:
     }
     try:
         for name, (changes, hold) in variants.items():
-            gestures.FAMILY_PROBABILITIES.update(changes)
+            gestures.FAMILY_PROBABILITIES.update({**probabilities, **changes})
             gestures.P_LONG_HOLD = hold
             report(name, evaluate.reference_generations(split, gens, OTHER_SEED))
-            gestures.FAMILY_PROBABILITIES.update(probabilities)
     finally:
         gestures.FAMILY_PROBABILITIES.update(probabilities)
         gestures.P_LONG_HOLD = long_hold

@@ -495,9 +495,9 @@ def test_speed_position_bins_give_the_seam_a_group_of_its_own(dataset, tmp_path)
     audio, real, _, _ = trainer.sampler.batch(0, 0, 0, 8, 0.0, slice(None))
     fake = real.clone()
     fake[:, 4:] += 0.5  # a jump into frame 4: only the step from frame 3 to 4 changes
-    seam = trainer._speed_frames.loss(fake, real, audio)[0].item()
-    diluted = pooled._speed_frames.loss(fake, real, audio)[0].item()
-    assert trainer._speed_frames.loss(real, real, audio)[0].item() == pytest.approx(0.0, abs=1e-6)
+    seam = trainer._speed_frames.loss(fake, real, audio).item()
+    diluted = pooled._speed_frames.loss(fake, real, audio).item()
+    assert trainer._speed_frames.loss(real, real, audio).item() == pytest.approx(0.0, abs=1e-6)
     assert seam > 3 * diluted > 0
 
 
@@ -528,9 +528,9 @@ def test_rest_frames_come_after_the_last_speech_and_take_a_class_of_their_own(da
     frames_rest = rest_b[:, 1:]
     fake = real.clone()
     fake[:, 1:][frames_rest] += 0.3 * torch.randn_like(fake[:, 1:][frames_rest])
-    apart = trainer._speed_frames.loss(fake, real, audio_b, rest_b)[0].item()
-    pooled = trainer._speed_frames.loss(fake, real, audio_b)[0].item()
-    assert trainer._speed_frames.loss(real, real, audio_b, rest_b)[0].item() == pytest.approx(
+    apart = trainer._speed_frames.loss(fake, real, audio_b, rest_b).item()
+    pooled = trainer._speed_frames.loss(fake, real, audio_b).item()
+    assert trainer._speed_frames.loss(real, real, audio_b, rest_b).item() == pytest.approx(
         0.0, abs=1e-6
     )
     assert apart > pooled > 0
