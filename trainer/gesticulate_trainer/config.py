@@ -123,6 +123,9 @@ class TrainConfig:
     # so motion there is not matched against the motion of unvoiced speech; 0 leaves them with
     # the other frames.
     speed_rest_s: float = 0.0
+    # True: the speed losses compare each effector's speeds (left hand tip, right hand tip, head
+    # top) in groups of their own, instead of the fastest effector's.
+    speed_per_effector: bool = False
     # Weight of the speed-tail loss (losses.speed_tail_loss: the fakes' fastest frames against
     # the reals', linear in m/s, in the speed loss's groups); 0 leaves it out.
     lambda_speed_tail: float = 0.0

@@ -15,7 +15,9 @@ evaluation's measure, `motion_stats.effector_speed_torch`: the fastest of the ha
 head top), on a log scale and within each group of frames (voiced speech, the rest). The fakes
 and the reals of a batch share their audio, so each group holds as many frames of both; sorting
 each side pairs them quantile by quantile. It tells the generator how often the corpus holds
-still, which a critic of short windows barely sees.
+still, which a critic of short windows barely sees. With `train.speed_per_effector` each
+effector's speeds (each hand tip, the head top) form groups of their own, so that a stroke of
+one hand with the other at rest differs from both hands moving half as fast.
 
 The seam loss (not in the paper; `train.lambda_seam`, 0 by default) compares the fakes'
 accelerations around the first generated frames with the reals', dimension by dimension: the

@@ -42,20 +42,31 @@ MATCH_WINDOW_S = 0.5
 EFFECTOR_POINTS = (kinematics.LEFT_HAND_TIP, kinematics.RIGHT_HAND_TIP, kinematics.HEAD_TOP)
 
 
-def fastest_point_speed(
-    points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0
-) -> torch.Tensor:
-    """(..., frames - 1) speed of the fastest of the points (..., frames, P, 3), frame k's from
+def point_speeds(points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0) -> torch.Tensor:
+    """(..., frames - 1, P) speed of each of the points (..., frames, P, 3), frame k's from
     frame k-1 to k. `floor_cm2` under the squared distance keeps the gradient finite where a
     point holds still (the training loss needs that; the measure uses 0)."""
     step = points_cm[..., 1:, :, :] - points_cm[..., :-1, :, :]
-    return ((step * step).sum(dim=-1) + floor_cm2).sqrt().amax(dim=-1) * fps
+    return ((step * step).sum(dim=-1) + floor_cm2).sqrt() * fps
+
+
+def fastest_point_speed(
+    points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0
+) -> torch.Tensor:
+    """(..., frames - 1) speed of the fastest of the points (`point_speeds`)."""
+    return point_speeds(points_cm, fps, floor_cm2).amax(dim=-1)
+
+
+def effector_speeds_torch(rotvecs: torch.Tensor, floor_cm2: float = 0.0) -> torch.Tensor:
+    """(..., frames - 1, 3) speed (cm/s) of each effector (`EFFECTOR_POINTS`, in that order) of
+    motion (..., frames, 36); differentiable."""
+    points = kinematics.model_points_torch(rotvecs)[..., list(EFFECTOR_POINTS), :]
+    return point_speeds(points, FPS, floor_cm2)
 
 
 def effector_speed_torch(rotvecs: torch.Tensor, floor_cm2: float = 0.0) -> torch.Tensor:
     """(..., frames - 1) effector speed (cm/s) of motion (..., frames, 36); differentiable."""
-    points = kinematics.model_points_torch(rotvecs)[..., list(EFFECTOR_POINTS), :]
-    return fastest_point_speed(points, FPS, floor_cm2)
+    return effector_speeds_torch(rotvecs, floor_cm2).amax(dim=-1)
 
 
 def effector_speed_cm_s(rotvecs: np.ndarray) -> np.ndarray:

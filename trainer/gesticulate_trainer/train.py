@@ -188,7 +188,12 @@ class SpeedFrames:
         features: list[str],
         device: torch.device,
         position_bins: torch.Tensor | None = None,
+        per_effector: bool = False,
     ) -> None:
+        # Each effector's speed in a group of its own (hands and head apart) instead of the
+        # fastest one's: the fastest-effector speed cannot tell a one-handed stroke with the
+        # other hand at rest from both hands moving half as fast.
+        self.per_effector = per_effector
         # (frames - 1,) group of each speed frame by its place in the window; None: one group.
         self.position_bins = None if position_bins is None else position_bins.to(device)
         self.bin_count = 1 if position_bins is None else int(position_bins.max()) + 1
@@ -200,13 +205,18 @@ class SpeedFrames:
             self.voiced_std = float(stats.audio_std[self.voiced_col])
 
     def speeds(self, motion: torch.Tensor) -> torch.Tensor:
-        """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims)."""
-        return motion_stats.effector_speed_torch(motion * self.std + self.mean, self.FLOOR_CM2)
+        """(B, frames - 1) effector speed in cm/s of normalised motion (B, frames, dims), or
+        (B, frames - 1, 3) each effector's with `per_effector`."""
+        rotvecs = motion * self.std + self.mean
+        if self.per_effector:
+            return motion_stats.effector_speeds_torch(rotvecs, self.FLOOR_CM2)
+        return motion_stats.effector_speed_torch(rotvecs, self.FLOOR_CM2)
 
     def groups(self, audio: torch.Tensor, rest: torch.Tensor | None = None) -> torch.Tensor:
         """(B, frames - 1) group of each speed frame: voiced speech, the other frames, and
         frames where `rest` (B, frames) is true as a class of their own, each split by
-        position in the window when position bins are set."""
+        position in the window when position bins are set; (B, frames - 1, 3) with
+        `per_effector`, each effector's frames a group of their own."""
         if self.voiced_col >= 0:
             voiced = audio[:, 1:, self.voiced_col] * self.voiced_std + self.voiced_mean >= 0.5
         else:
@@ -218,6 +228,9 @@ class SpeedFrames:
             groups = torch.where(rest[:, 1:].to(groups.device), 2, groups)
         if self.position_bins is not None:
             groups = groups * self.bin_count + self.position_bins[None, : groups.shape[1]]
+        if self.per_effector:
+            count = len(motion_stats.EFFECTOR_POINTS)
+            groups = groups[..., None] * count + torch.arange(count, device=groups.device)
         return groups
 
     def sorted_speeds(
@@ -445,6 +458,7 @@ class Trainer:
             list(config.data.features),
             self.device,
             SpeedFrames.position_bins(m.chunk_frames, m.seed_frames, t.speed_position_bins),
+            per_effector=t.speed_per_effector,
         )
 
         torch.manual_seed(t.seed)  # identical initial weights in every process

@@ -9,6 +9,7 @@ import torch
 from _training_data import build_tiny_dataset, tiny_config
 from safetensors.torch import load_file
 
+from gesticulate_trainer import losses, skeleton
 from gesticulate_trainer.checkpoint import (
     checkpoint_config,
     generator_from_checkpoint,
@@ -499,6 +500,37 @@ def test_speed_position_bins_give_the_seam_a_group_of_its_own(dataset, tmp_path)
     diluted = pooled._speed_frames.loss(fake, real, audio).item()
     assert trainer._speed_frames.loss(real, real, audio).item() == pytest.approx(0.0, abs=1e-6)
     assert seam > 3 * diluted > 0
+
+
+def test_per_effector_speed_groups_tell_a_resting_hand_from_the_fastest_one(dataset, tmp_path):
+    """train.speed_per_effector: each effector's speeds form groups of their own, whose
+    maximum is the pooled (fastest-effector) speed; the loss is the mean of the per-effector
+    distances, and a fake whose left arm never moves costs more there than in the pooled loss,
+    which only sees the fastest effector."""
+    each = Trainer(
+        tiny_config(dataset, "train.speed_per_effector=true"), tmp_path / "each", progress=False
+    )
+    pooled = Trainer(tiny_config(dataset), tmp_path / "pooled", progress=False)
+    audio, real, _, _ = each.sampler.batch(0, 0, 0, 16, 0.0, slice(None))
+    speeds = each._speed_frames.speeds(real)
+    assert speeds.shape == real.shape[:1] + (real.shape[1] - 1, 3)
+    assert torch.allclose(speeds.amax(dim=-1), pooled._speed_frames.speeds(real))
+    groups = each._speed_frames.groups(audio)
+    assert torch.equal(groups // 3, pooled._speed_frames.groups(audio)[..., None].expand_as(groups))
+    assert torch.equal(groups % 3, torch.arange(3).expand_as(groups))
+
+    left = skeleton.MODEL_JOINTS.index("LeftShoulder") * 3
+    fake = real.clone()
+    fake[:, :, left : left + 12] = real[:, :1, left : left + 12]
+    fake_speeds = each._speed_frames.speeds(fake)
+    by_hand = [
+        losses.speed_distribution_loss(fake_speeds[..., e], speeds[..., e], groups[..., e] // 3)
+        for e in range(3)
+    ]
+    apart = each._speed_frames.loss(fake, real, audio).item()
+    assert apart == pytest.approx(torch.stack(by_hand).mean().item(), rel=1e-5)
+    assert each._speed_frames.loss(real, real, audio).item() == pytest.approx(0.0, abs=1e-6)
+    assert apart > 2 * pooled._speed_frames.loss(fake, real, audio).item() > 0
 
 
 def test_rest_frames_come_after_the_last_speech_and_take_a_class_of_their_own(dataset, tmp_path):
