@@ -4,8 +4,9 @@
 // and a file playing while it is recorded), generator ms per chunk in the page, mic-to-motion
 // latency. Run after scripts/build-web.sh:
 //   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both]
-// `cpu` (also part of `both`): the page's CPU generator against the native fast path, timed
-// before and after it on the same machine. LIVE_TAKE_S=60 adds a 60 s microphone take that
+// `cpu` (also part of `both`): the page's CPU generator against the native fast path on the
+// same machine: timed before and after the page's takes and while the page draws, then with
+// the page's takes and the native bench at once. LIVE_TAKE_S=60 adds a 60 s microphone take that
 // shows whether the page keeps up (the audio backlog and the shown frames' lag over time).
 import { execFile, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
@@ -146,42 +147,60 @@ function nativeFastMsMeanwhile() {
   });
 }
 
+/// Regenerates the loaded file once per seed in `seeds` and returns the last chunk's
+/// generator ms of each take, sorted.
+async function takeTimes(page, seeds) {
+  const samples = [];
+  for (const seed of seeds) {
+    await page.evaluate((n) => window.gesticulate.setSeed(n), seed);
+    samples.push((await status(page)).last_generator_ms);
+  }
+  return samples.sort((a, b) => a - b);
+}
+
+const median = (sorted) => sorted[Math.floor(sorted.length / 2)];
+const spread = (sorted) => `median ${median(sorted).toFixed(2)} ms per chunk over ${sorted.length} takes (${sorted[0].toFixed(2)}..${sorted.at(-1).toFixed(2)})`;
+const range = (start, count) => Array.from({ length: count }, (_, i) => start + i);
+
 /// The page's CPU generator (in the worker, wasm simd128) against the native fast path on
-/// the same machine: before and after the page runs, and while it runs (both then share the
-/// cores with the page's drawing). Each seed regenerates the whole file take chunk by chunk
-/// (B=1).
+/// the same machine, each seed regenerating the whole file take chunk by chunk (B=1):
+/// 1. the page's takes alone, with the native fast path timed before and after them and
+///    while the page only draws (the same load on the cores as during its takes);
+/// 2. the page's takes while the native bench runs beside them (both compete for the cores,
+///    so on a small machine each slows the other: a figure of the machine, not of the code).
 async function benchCpuGenerator() {
   const speech = dataFile(SPEECH);
   if (!speech) return;
   const before = nativeFastMs();
   const server = await serve();
   const browser = await launch({ webgpu: true });
-  const samples = [];
-  let meanwhile = null;
+  let alone;
+  let drawing = null;
+  let together = null;
+  let nativeTogether = null;
   try {
     const { page } = await openPage(browser.context, server.url, '?generator=cpu' + (process.env.PAGE_QUERY || ''));
     await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
     await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+    alone = await takeTimes(page, range(2, 15));
+    drawing = await nativeFastMsMeanwhile();
     const concurrent = nativeFastMsMeanwhile();
-    for (let seed = 2; seed < 12; seed += 1) {
-      await page.evaluate((n) => window.gesticulate.setSeed(n), seed);
-      samples.push((await status(page)).last_generator_ms);
-    }
-    meanwhile = await concurrent;
+    together = await takeTimes(page, range(20, 10));
+    nativeTogether = await concurrent;
   } finally {
     await browser.close();
     await server.close();
   }
   const after = nativeFastMs();
-  samples.sort((a, b) => a - b);
-  const median = samples[Math.floor(samples.length / 2)];
-  console.log(`[CPU generator] page (worker, wasm): median ${median.toFixed(2)} ms per chunk over ${samples.length} takes (${samples[0].toFixed(2)}..${samples.at(-1).toFixed(2)})`);
+  console.log(`[CPU generator] page (worker, wasm), takes alone: ${spread(alone)}`);
   if (before === null) {
     console.log('[CPU generator] native figure: build target/release/gesticulate');
     return;
   }
   const idle = (before + after) / 2;
-  console.log(`[CPU generator] native fast path: ${before.toFixed(2)} ms before, ${after.toFixed(2)} ms after (page/native ${(median / idle).toFixed(2)}x), ${meanwhile?.toFixed(2)} ms while the page ran (${meanwhile ? (median / meanwhile).toFixed(2) : '-'}x)`);
+  const ratio = (a, b) => (b ? `${(a / b).toFixed(2)}x` : '-');
+  console.log(`[CPU generator] native fast path: ${before.toFixed(2)} ms before, ${after.toFixed(2)} ms after (page/native ${ratio(median(alone), idle)}), ${drawing?.toFixed(2)} ms while the page drew (${ratio(median(alone), drawing)})`);
+  console.log(`[CPU generator] page takes and the native bench at once: page ${spread(together)}, native ${nativeTogether?.toFixed(2)} ms (${ratio(median(together), nativeTogether)})`);
 }
 
 const which = process.argv[2] || 'both';
