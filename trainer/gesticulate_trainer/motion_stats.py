@@ -50,13 +50,6 @@ def point_speeds(points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0) ->
     return ((step * step).sum(dim=-1) + floor_cm2).sqrt() * fps
 
 
-def fastest_point_speed(
-    points_cm: torch.Tensor, fps: float, floor_cm2: float = 0.0
-) -> torch.Tensor:
-    """(..., frames - 1) speed of the fastest of the points (`point_speeds`)."""
-    return point_speeds(points_cm, fps, floor_cm2).amax(dim=-1)
-
-
 def effector_speeds_torch(rotvecs: torch.Tensor, floor_cm2: float = 0.0) -> torch.Tensor:
     """(..., frames - 1, 3) speed (cm/s) of each effector (`EFFECTOR_POINTS`, in that order) of
     motion (..., frames, 36); differentiable."""

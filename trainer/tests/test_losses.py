@@ -124,16 +124,19 @@ def test_gradient_penalty_on_a_sub_batch_uses_only_its_rows():
     torch.testing.assert_close(joint_sub["loss"], sub["loss"], rtol=1e-10, atol=1e-12)
 
 
-def test_effector_speed_is_the_fastest_points_distance_per_frame():
+def test_point_speeds_are_each_points_distance_per_frame():
     # Point 0 moves 1 cm a frame along x, point 1 moves 3 cm a frame along y from frame 2 on.
     frames = torch.arange(5, dtype=torch.float64)
     points = torch.zeros(1, 5, 2, 3, dtype=torch.float64)
     points[0, :, 0, 0] = frames
     points[0, 2:, 1, 1] = 3.0 * (frames[2:] - 1.0)
-    speed = motion_stats.fastest_point_speed(points, fps=20.0, floor_cm2=1e-6)
-    # Within the floor under the norm (1e-6 cm^2).
-    expected = torch.tensor([20.0, 60.0, 60.0, 60.0], dtype=torch.float64)
-    torch.testing.assert_close(speed[0], expected, rtol=0.0, atol=1e-4)
+    speeds = motion_stats.point_speeds(points, fps=20.0, floor_cm2=1e-6)
+    # A still point moves sqrt(1e-6) cm a frame: the floor under the norm.
+    still = 20.0 * 1e-3
+    expected = torch.tensor(
+        [[20.0, still], [20.0, 60.0], [20.0, 60.0], [20.0, 60.0]], dtype=torch.float64
+    )
+    torch.testing.assert_close(speeds[0], expected, rtol=0.0, atol=1e-4)
 
 
 def test_speed_distribution_loss_is_the_log_speed_wasserstein_distance_per_group():
