@@ -8,7 +8,7 @@
 // same machine: timed before and after the page's takes and while the page draws, then with
 // the page's takes and the native bench at once. LIVE_TAKE_S=60 adds a 60 s microphone take that
 // shows whether the page keeps up (the audio backlog and the shown frames' lag over time).
-import { execFile, execFileSync } from 'node:child_process';
+import { execFile } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import zlib from 'node:zlib';
@@ -124,26 +124,14 @@ async function benchPath(name, webgpu) {
 }
 
 const NATIVE_BENCH = ['bench', 'generator', '--no-gpu', '--no-torch', '--json', '--repeats', '30', '--file-s', '1'];
-const nativeBin = () => {
-  const bin = path.join(ROOT, 'target', 'release', 'gesticulate');
-  return fs.existsSync(bin) ? bin : null;
-};
-
-/// The native fast CPU generator's B=1 ms per chunk on this machine now (the release
-/// `gesticulate` program), or null when it is not built.
+/// The native fast CPU generator's B=1 ms per chunk on this machine (the release
+/// `gesticulate` program): a promise of the figure, null when it is not built, rejected when
+/// the program fails. Not awaited at once, it runs beside whatever the caller does next.
 function nativeFastMs() {
-  const bin = nativeBin();
-  if (!bin) return null;
-  const out = execFileSync(bin, NATIVE_BENCH, { cwd: ROOT, stdio: ['ignore', 'pipe', 'ignore'] });
-  return JSON.parse(out.toString()).cpu_fast_b1_ms;
-}
-
-/// The same, run while something else runs (a promise of the figure, or null).
-function nativeFastMsMeanwhile() {
-  const bin = nativeBin();
-  if (!bin) return Promise.resolve(null);
-  return new Promise((resolve) => {
-    execFile(bin, NATIVE_BENCH, { cwd: ROOT }, (err, stdout) => resolve(err ? null : JSON.parse(stdout).cpu_fast_b1_ms));
+  const bin = path.join(ROOT, 'target', 'release', 'gesticulate');
+  if (!fs.existsSync(bin)) return Promise.resolve(null);
+  return new Promise((resolve, reject) => {
+    execFile(bin, NATIVE_BENCH, { cwd: ROOT }, (err, stdout) => (err ? reject(err) : resolve(JSON.parse(stdout).cpu_fast_b1_ms)));
   });
 }
 
@@ -171,7 +159,7 @@ const range = (start, count) => Array.from({ length: count }, (_, i) => start + 
 async function benchCpuGenerator() {
   const speech = dataFile(SPEECH);
   if (!speech) return;
-  const before = nativeFastMs();
+  const before = await nativeFastMs();
   const server = await serve();
   const browser = await launch({ webgpu: true });
   let alone;
@@ -183,15 +171,15 @@ async function benchCpuGenerator() {
     await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
     await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
     alone = await takeTimes(page, range(2, 15));
-    drawing = await nativeFastMsMeanwhile();
-    const concurrent = nativeFastMsMeanwhile();
+    drawing = await nativeFastMs();
+    const concurrent = nativeFastMs();
     together = await takeTimes(page, range(20, 10));
     nativeTogether = await concurrent;
   } finally {
     await browser.close();
     await server.close();
   }
-  const after = nativeFastMs();
+  const after = await nativeFastMs();
   console.log(`[CPU generator] page (worker, wasm), takes alone: ${spread(alone)}`);
   if (before === null) {
     console.log('[CPU generator] native figure: build target/release/gesticulate');
