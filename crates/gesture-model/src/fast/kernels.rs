@@ -57,18 +57,34 @@ pub fn gemm<S: Simd>(
     c_stride: usize,
     epilogue: Epilogue,
 ) {
+    gemm_panels(s, a, w, 0..w.panel_count(), c, c_stride, epilogue);
+}
+
+/// [`gemm`] over the outputs of panels `panels` only (e.g. one GRU direction's half of a
+/// projection packed with [`Packed::concat`]); the other columns of `c` are left as they are.
+#[inline(always)]
+pub fn gemm_panels<S: Simd>(
+    s: S,
+    a: Lhs<'_>,
+    w: &Packed,
+    panels: std::ops::Range<usize>,
+    c: &mut [f32],
+    c_stride: usize,
+    epilogue: Epilogue,
+) {
     debug_assert!(c_stride >= w.out_dim && a.stride >= w.in_dim);
+    debug_assert!(panels.end <= w.panel_count());
     let mut out = Out {
         c,
         stride: c_stride,
         epilogue,
     };
-    let panels = w.panel_count();
+    let (first_panel, panels) = (panels.start, panels.end);
     let mut block = 0;
     while block < a.rows {
         let block_end = (block + BLOCK_ROWS).min(a.rows);
         if block_end - block == 1 {
-            let mut p = 0;
+            let mut p = first_panel;
             while p < panels {
                 p += if S::ROW_PANELS >= 4 && panels - p >= 4 {
                     tile::<S, 1, 4>(s, a, block, w, p, &mut out)
@@ -79,7 +95,7 @@ pub fn gemm<S: Simd>(
                 };
             }
         } else {
-            for p in 0..panels {
+            for p in first_panel..panels {
                 let mut r = block;
                 while r < block_end {
                     let left = block_end - r;

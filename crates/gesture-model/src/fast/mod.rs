@@ -26,7 +26,7 @@ mod kernels;
 mod pack;
 pub mod simd;
 
-use kernels::{add_assign, gemm, gru_gates, layer_norm, Epilogue, Lhs};
+use kernels::{add_assign, gemm, gemm_panels, gru_gates, layer_norm, Epilogue, Lhs};
 use pack::{Packed, PANEL};
 use simd::{dispatch, Backend, Kernel, Simd};
 
@@ -136,8 +136,11 @@ struct Scratch {
     gates_h: Vec<f32>,
     /// One direction's state: `H` per chunk.
     state: Vec<f32>,
-    /// A GRU layer's output (directions summed): `H` per frame.
+    /// A GRU layer's output (directions summed): `H` per frame. In a split run, this
+    /// side's direction alone until the other's states arrive.
     hidden: Vec<f32>,
+    /// A split run's other direction's states, one chunk (`frames x H`).
+    other: Vec<f32>,
     out_hidden: Vec<f32>,
     out: Vec<f32>,
 }
@@ -159,6 +162,7 @@ impl Scratch {
             gates_h: vec![0.0; chunks * g],
             state: vec![0.0; chunks * a.gru_hidden],
             hidden: vec![0.0; rows * a.gru_hidden],
+            other: vec![0.0; a.chunk_frames * a.gru_hidden],
             out_hidden: vec![0.0; rows * a.out_hidden],
             out: vec![0.0; rows * a.pose_dim],
         }
@@ -174,6 +178,32 @@ pub struct FastGenerator {
     weights: PackedWeights,
     /// One set of buffers per thread, each for `ceil(max_batch / threads)` chunks.
     scratch: Vec<Scratch>,
+    /// How far a split run has come (see [`FastGenerator::split_layer1`]).
+    split: SplitStage,
+}
+
+/// One of a GRU layer's two directions: in a split run each side runs one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    Forward,
+    Reverse,
+}
+
+impl Direction {
+    fn index(self) -> usize {
+        match self {
+            Direction::Forward => 0,
+            Direction::Reverse => 1,
+        }
+    }
+}
+
+/// The step a split run has done last.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SplitStage {
+    Idle,
+    Layer1(Direction),
+    Layer2(Direction),
 }
 
 /// Threads a batch is split over by default: two natively where the machine has them (the
@@ -234,6 +264,7 @@ impl FastGenerator {
             scratch: (0..threads.min(max_batch))
                 .map(|_| Scratch::new(&weights.arch, max_batch.div_ceil(threads)))
                 .collect(),
+            split: SplitStage::Idle,
         })
     }
 
@@ -306,7 +337,16 @@ impl FastGenerator {
     fn run(&mut self, chunks: usize, per: usize) {
         let (a, w, backend) = (&self.arch, &self.weights, self.backend);
         let forward = move |s: &mut Scratch, chunks: usize| {
-            dispatch(backend, Forward { a, w, s, chunks });
+            dispatch(
+                backend,
+                Forward {
+                    a,
+                    w,
+                    s,
+                    chunks,
+                    phase: Phase::Whole,
+                },
+            );
         };
         let mut parts = self
             .scratch
@@ -328,6 +368,112 @@ impl FastGenerator {
             }
             forward(first, first_n);
         });
+    }
+}
+
+/// A split run: one chunk with its GRU layers' two directions on two threads or workers, each
+/// with a generator of its own, for the B = 1 runs of live input and a file's chain of chunks
+/// where a batch has nothing else to split. Each side calls, in turn:
+/// 1. [`FastGenerator::split_layer1`] with the chunk and its direction: the input MLPs and its
+///    direction of GRU-1. The states it returns go to the other side;
+/// 2. [`FastGenerator::split_layer2`] with the other side's GRU-1 states: GRU-1's sum and
+///    LayerNorm, then its direction of GRU-2. The reverse side sends these states on;
+/// 3. the forward side only: [`FastGenerator::split_output`] with the reverse GRU-2 states:
+///    GRU-2's sum and LayerNorm and the output MLP, the poses out.
+///
+/// The poses have the same bits as [`FastGenerator::generate_into`]'s: each side does the same
+/// operations on the same values, and each sum of the two directions is one f32 addition,
+/// which commutes. None of the three allocates.
+impl FastGenerator {
+    /// Step 1 of a split run (see above): returns this direction's GRU-1 states
+    /// (`frames x H`, row-major).
+    pub fn split_layer1(
+        &mut self,
+        input: &ChunkInput,
+        direction: Direction,
+    ) -> Result<&[f32], ModelError> {
+        check_parts(&self.arch, &input.audio, &input.z, &input.seed)?;
+        stage(
+            &self.arch,
+            &mut self.scratch[0],
+            0,
+            &input.audio,
+            &input.z,
+            &input.seed,
+        );
+        self.split = SplitStage::Layer1(direction);
+        Ok(self.run_phase(Phase::Layer1(direction)))
+    }
+
+    /// Step 2 of a split run: takes the other direction's GRU-1 states, returns this
+    /// direction's GRU-2 states.
+    pub fn split_layer2(&mut self, other: &[f32]) -> Result<&[f32], ModelError> {
+        let SplitStage::Layer1(direction) = self.split else {
+            return Err(ModelError::input(
+                "split run",
+                "split_layer2 needs split_layer1 first",
+            ));
+        };
+        self.take_other(other)?;
+        self.split = SplitStage::Layer2(direction);
+        Ok(self.run_phase(Phase::Layer2(direction)))
+    }
+
+    /// Step 3 of a split run, on the forward side: takes the reverse GRU-2 states and writes
+    /// the chunk's poses into `out` ([`FastGenerator::output_len`] values).
+    pub fn split_output(&mut self, other: &[f32], out: &mut [f32]) -> Result<(), ModelError> {
+        if self.split != SplitStage::Layer2(Direction::Forward) {
+            return Err(ModelError::input(
+                "split run",
+                "split_output runs on the forward side after its split_layer2",
+            ));
+        }
+        let len = self.output_len();
+        if out.len() != len {
+            return Err(ModelError::input(
+                "output buffer",
+                format!("has {} values, want {len}", out.len()),
+            ));
+        }
+        self.take_other(other)?;
+        self.split = SplitStage::Idle;
+        self.run_phase(Phase::Output);
+        out.copy_from_slice(&self.scratch[0].out[..len]);
+        Ok(())
+    }
+
+    /// Values of one direction's states over a chunk (`frames x H`).
+    pub fn split_states_len(&self) -> usize {
+        self.arch.chunk_frames * self.arch.gru_hidden
+    }
+
+    fn take_other(&mut self, other: &[f32]) -> Result<(), ModelError> {
+        let want = self.split_states_len();
+        if other.len() != want {
+            self.split = SplitStage::Idle;
+            return Err(ModelError::input(
+                "the other direction's states",
+                format!("have {} values, want {want}", other.len()),
+            ));
+        }
+        self.scratch[0].other.copy_from_slice(other);
+        Ok(())
+    }
+
+    /// Runs one phase of a split run on the first buffers; returns this side's states.
+    fn run_phase(&mut self, phase: Phase) -> &[f32] {
+        let s = &mut self.scratch[0];
+        dispatch(
+            self.backend,
+            Forward {
+                a: &self.arch,
+                w: &self.weights,
+                s,
+                chunks: 1,
+                phase,
+            },
+        );
+        &self.scratch[0].hidden[..self.arch.chunk_frames * self.arch.gru_hidden]
     }
 }
 
@@ -378,12 +524,27 @@ impl ChunkGenerator for FastGenerator {
     }
 }
 
-/// One batch through the whole model, generic over the backend.
+/// What one [`Forward`] run computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// The whole model, both directions of each GRU layer.
+    Whole,
+    /// A split run's step 1: the input MLPs and one direction of GRU-1.
+    Layer1(Direction),
+    /// Step 2: GRU-1's sum (this side's states and `other`) and LayerNorm, then one direction
+    /// of GRU-2.
+    Layer2(Direction),
+    /// Step 3: GRU-2's sum and LayerNorm, then the output MLP.
+    Output,
+}
+
+/// One batch through the model (or one phase of a split run), generic over the backend.
 struct Forward<'a> {
     a: &'a Architecture,
     w: &'a PackedWeights,
     s: &'a mut Scratch,
     chunks: usize,
+    phase: Phase,
 }
 
 impl Kernel for Forward<'_> {
@@ -391,116 +552,198 @@ impl Kernel for Forward<'_> {
 
     #[inline(always)]
     fn run<S: Simd>(self, simd: S) {
-        let Forward { a, w, s, chunks } = self;
-        let frames = a.chunk_frames;
-        let rows = chunks * frames;
-        let g = gate_stride(a.gru_hidden);
+        let Forward {
+            a,
+            w,
+            s,
+            chunks,
+            phase,
+        } = self;
+        let rows = chunks * a.chunk_frames;
         let h = a.gru_hidden;
-
-        // Input MLPs.
-        gemm(
-            simd,
-            Lhs::new(&s.audio, a.audio_dim, rows),
-            &w.audio1,
-            &mut s.audio_hidden,
-            a.audio_hidden,
-            Epilogue::BiasLeaky,
-        );
-        gemm(
-            simd,
-            Lhs::new(&s.audio_hidden, a.audio_hidden, rows),
-            &w.audio2,
-            &mut s.audio_out,
-            a.audio_out,
-            Epilogue::BiasLeaky,
-        );
-        gemm(
-            simd,
-            Lhs::new(&s.z, a.noise_dim, chunks),
-            &w.noise1,
-            &mut s.noise_hidden,
-            a.noise_hidden,
-            Epilogue::BiasLeaky,
-        );
-        gemm(
-            simd,
-            Lhs::new(&s.noise_hidden, a.noise_hidden, chunks),
-            &w.noise2,
-            &mut s.noise_out,
-            a.noise_out,
-            Epilogue::BiasLeaky,
-        );
-
-        // GRU-1's input projection: per-chunk noise term and bias, the audio columns over all
-        // frames, the seed columns over the seed frames.
-        gemm(
-            simd,
-            Lhs::new(&s.noise_out, a.noise_out, chunks),
-            &w.gru1_noise,
-            &mut s.noise_proj,
-            2 * g,
-            Epilogue::Bias,
-        );
-        for c in 0..chunks {
-            let term = &s.noise_proj[c * 2 * g..(c + 1) * 2 * g];
-            for row in
-                s.gates_in[c * frames * 2 * g..(c + 1) * frames * 2 * g].chunks_exact_mut(2 * g)
-            {
-                row.copy_from_slice(term);
+        let both = 0..2;
+        match phase {
+            Phase::Whole => {
+                gru1_input(simd, a, w, s, chunks, both.clone());
+                recurrence(simd, a, &w.gru1, s, chunks, both.clone());
+                norm_chunks(
+                    simd,
+                    &w.norm1,
+                    &mut s.hidden[..rows * h],
+                    a.chunk_frames * h,
+                );
+                gru2_input(simd, a, w, s, chunks, both.clone());
+                recurrence(simd, a, &w.gru2, s, chunks, both);
+                norm_chunks(
+                    simd,
+                    &w.norm2,
+                    &mut s.hidden[..rows * h],
+                    a.chunk_frames * h,
+                );
+                output(simd, a, w, s, chunks);
+            }
+            Phase::Layer1(d) => {
+                let dir = d.index()..d.index() + 1;
+                gru1_input(simd, a, w, s, 1, dir.clone());
+                recurrence(simd, a, &w.gru1, s, 1, dir);
+            }
+            Phase::Layer2(d) => {
+                let dir = d.index()..d.index() + 1;
+                add_other(simd, s, &w.norm1, rows * h);
+                gru2_input(simd, a, w, s, 1, dir.clone());
+                recurrence(simd, a, &w.gru2, s, 1, dir);
+            }
+            Phase::Output => {
+                add_other(simd, s, &w.norm2, rows * h);
+                output(simd, a, w, s, 1);
             }
         }
-        gemm(
+    }
+}
+
+/// A split run's sum of the two directions' states of one chunk, then that layer's LayerNorm.
+#[inline(always)]
+fn add_other<S: Simd>(simd: S, s: &mut Scratch, norm: &LayerNorm, len: usize) {
+    add_assign(simd, &mut s.hidden[..len], &s.other[..len]);
+    layer_norm(simd, &mut s.hidden[..len], &norm.gamma, &norm.beta);
+}
+
+/// The panels of directions `dirs` in a GRU input projection packed for both directions.
+fn direction_panels(a: &Architecture, dirs: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+    let per = gate_stride(a.gru_hidden) / PANEL;
+    dirs.start * per..dirs.end * per
+}
+
+/// The input MLPs, then GRU-1's input projection for directions `dirs` into `s.gates_in`: the
+/// per-chunk noise term and bias, the audio columns over all frames, the seed columns over the
+/// seed frames.
+#[inline(always)]
+fn gru1_input<S: Simd>(
+    simd: S,
+    a: &Architecture,
+    w: &PackedWeights,
+    s: &mut Scratch,
+    chunks: usize,
+    dirs: std::ops::Range<usize>,
+) {
+    let frames = a.chunk_frames;
+    let rows = chunks * frames;
+    let g = gate_stride(a.gru_hidden);
+    let panels = direction_panels(a, &dirs);
+    gemm(
+        simd,
+        Lhs::new(&s.audio, a.audio_dim, rows),
+        &w.audio1,
+        &mut s.audio_hidden,
+        a.audio_hidden,
+        Epilogue::BiasLeaky,
+    );
+    gemm(
+        simd,
+        Lhs::new(&s.audio_hidden, a.audio_hidden, rows),
+        &w.audio2,
+        &mut s.audio_out,
+        a.audio_out,
+        Epilogue::BiasLeaky,
+    );
+    gemm(
+        simd,
+        Lhs::new(&s.z, a.noise_dim, chunks),
+        &w.noise1,
+        &mut s.noise_hidden,
+        a.noise_hidden,
+        Epilogue::BiasLeaky,
+    );
+    gemm(
+        simd,
+        Lhs::new(&s.noise_hidden, a.noise_hidden, chunks),
+        &w.noise2,
+        &mut s.noise_out,
+        a.noise_out,
+        Epilogue::BiasLeaky,
+    );
+    gemm_panels(
+        simd,
+        Lhs::new(&s.noise_out, a.noise_out, chunks),
+        &w.gru1_noise,
+        panels.clone(),
+        &mut s.noise_proj,
+        2 * g,
+        Epilogue::Bias,
+    );
+    let cols = dirs.start * g..dirs.end * g;
+    for c in 0..chunks {
+        let term = &s.noise_proj[c * 2 * g..(c + 1) * 2 * g];
+        for row in s.gates_in[c * frames * 2 * g..(c + 1) * frames * 2 * g].chunks_exact_mut(2 * g)
+        {
+            row[cols.clone()].copy_from_slice(&term[cols.clone()]);
+        }
+    }
+    gemm_panels(
+        simd,
+        Lhs::new(&s.audio_out, a.audio_out, rows),
+        &w.gru1_audio,
+        panels.clone(),
+        &mut s.gates_in,
+        2 * g,
+        Epilogue::Accumulate,
+    );
+    let seeded = a.seed_frames * a.pose_dim;
+    for c in 0..chunks {
+        gemm_panels(
             simd,
-            Lhs::new(&s.audio_out, a.audio_out, rows),
-            &w.gru1_audio,
-            &mut s.gates_in,
+            Lhs::new(&s.seed[c * seeded..], a.pose_dim, a.seed_frames),
+            &w.gru1_seed,
+            panels.clone(),
+            &mut s.gates_in[c * frames * 2 * g..],
             2 * g,
             Epilogue::Accumulate,
         );
-        let seeded = a.seed_frames * a.pose_dim;
-        for c in 0..chunks {
-            gemm(
-                simd,
-                Lhs::new(&s.seed[c * seeded..], a.pose_dim, a.seed_frames),
-                &w.gru1_seed,
-                &mut s.gates_in[c * frames * 2 * g..],
-                2 * g,
-                Epilogue::Accumulate,
-            );
-        }
-        recurrence(simd, a, &w.gru1, s, chunks);
-        norm_chunks(simd, &w.norm1, &mut s.hidden[..rows * h], frames * h);
-
-        // GRU-2.
-        gemm(
-            simd,
-            Lhs::new(&s.hidden, h, rows),
-            &w.gru2_ih,
-            &mut s.gates_in,
-            2 * g,
-            Epilogue::Bias,
-        );
-        recurrence(simd, a, &w.gru2, s, chunks);
-        norm_chunks(simd, &w.norm2, &mut s.hidden[..rows * h], frames * h);
-
-        // Output MLP.
-        gemm(
-            simd,
-            Lhs::new(&s.hidden, h, rows),
-            &w.out1,
-            &mut s.out_hidden,
-            a.out_hidden,
-            Epilogue::BiasLeaky,
-        );
-        gemm(
-            simd,
-            Lhs::new(&s.out_hidden, a.out_hidden, rows),
-            &w.out2,
-            &mut s.out,
-            a.pose_dim,
-            Epilogue::Bias,
-        );
     }
+}
+
+/// GRU-2's input projection (with `b_ih`) of the normalised GRU-1 output, directions `dirs`.
+#[inline(always)]
+fn gru2_input<S: Simd>(
+    simd: S,
+    a: &Architecture,
+    w: &PackedWeights,
+    s: &mut Scratch,
+    chunks: usize,
+    dirs: std::ops::Range<usize>,
+) {
+    let g = gate_stride(a.gru_hidden);
+    gemm_panels(
+        simd,
+        Lhs::new(&s.hidden, a.gru_hidden, chunks * a.chunk_frames),
+        &w.gru2_ih,
+        direction_panels(a, &dirs),
+        &mut s.gates_in,
+        2 * g,
+        Epilogue::Bias,
+    );
+}
+
+/// The output MLP over the normalised GRU-2 output, into `s.out`.
+#[inline(always)]
+fn output<S: Simd>(simd: S, a: &Architecture, w: &PackedWeights, s: &mut Scratch, chunks: usize) {
+    let rows = chunks * a.chunk_frames;
+    gemm(
+        simd,
+        Lhs::new(&s.hidden, a.gru_hidden, rows),
+        &w.out1,
+        &mut s.out_hidden,
+        a.out_hidden,
+        Epilogue::BiasLeaky,
+    );
+    gemm(
+        simd,
+        Lhs::new(&s.out_hidden, a.out_hidden, rows),
+        &w.out2,
+        &mut s.out,
+        a.pose_dim,
+        Epilogue::Bias,
+    );
 }
 
 /// LayerNorm over each chunk's `(frames, hidden)` block of `hidden`, `block` values each.
@@ -511,11 +754,21 @@ fn norm_chunks<S: Simd>(simd: S, norm: &LayerNorm, hidden: &mut [f32], block: us
     }
 }
 
-/// Both directions of one GRU layer over `s.gates_in`, summed into `s.hidden`.
+/// Directions `dirs` of one GRU layer over `s.gates_in`, summed into `s.hidden` (the first
+/// one copied, the second added).
 #[inline(always)]
-fn recurrence<S: Simd>(simd: S, a: &Architecture, gru: &PackedGru, s: &mut Scratch, chunks: usize) {
+fn recurrence<S: Simd>(
+    simd: S,
+    a: &Architecture,
+    gru: &PackedGru,
+    s: &mut Scratch,
+    chunks: usize,
+    dirs: std::ops::Range<usize>,
+) {
     let (frames, h, g) = (a.chunk_frames, a.gru_hidden, gate_stride(a.gru_hidden));
-    for (dir, hh) in gru.hh.iter().enumerate() {
+    let first = dirs.start;
+    for dir in dirs {
+        let hh = &gru.hh[dir];
         s.state[..chunks * h].fill(0.0);
         for step in 0..frames {
             let t = if dir == 0 { step } else { frames - 1 - step };
@@ -533,7 +786,7 @@ fn recurrence<S: Simd>(simd: S, a: &Architecture, gru: &PackedGru, s: &mut Scrat
                 let state = &mut s.state[c * h..(c + 1) * h];
                 gru_gates(simd, gi, &s.gates_h[c * g..][..3 * h], state);
                 let out = &mut s.hidden[row * h..(row + 1) * h];
-                if dir == 0 {
+                if dir == first {
                     out.copy_from_slice(state);
                 } else {
                     add_assign(simd, out, state);
