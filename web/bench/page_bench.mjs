@@ -151,44 +151,52 @@ const spread = (sorted) => `median ${median(sorted).toFixed(2)} ms per chunk ove
 const range = (start, count) => Array.from({ length: count }, (_, i) => start + i);
 
 /// The page's CPU generator (in the worker, wasm simd128) against the native fast path on
-/// the same machine, each seed regenerating the whole file take chunk by chunk (B=1):
-/// 1. the page's takes alone, with the native fast path timed before and after them and
-///    while the page only draws (the same load on the cores as during its takes);
+/// the same machine, each seed regenerating the whole file take chunk by chunk (B=1), once
+/// on one worker (`?cpu_workers=1`) and once as the page chooses (two workers, one per GRU
+/// direction, where its start-up check finds them faster):
+/// 1. the page's takes alone, with the native fast path (one thread) timed before and after
+///    them and while the page only draws (the same load on the cores as during its takes);
 /// 2. the page's takes while the native bench runs beside them (both compete for the cores,
 ///    so on a small machine each slows the other: a figure of the machine, not of the code).
 async function benchCpuGenerator() {
   const speech = dataFile(SPEECH);
   if (!speech) return;
-  const before = await nativeFastMs();
-  const server = await serve();
-  const browser = await launch({ webgpu: true });
-  let alone;
-  let drawing = null;
-  let together = null;
-  let nativeTogether = null;
-  try {
-    const { page } = await openPage(browser.context, server.url, '?generator=cpu' + (process.env.PAGE_QUERY || ''));
-    await waitForStatus(page, (s) => s.first_frame_ms !== null, 60_000, 'first frame');
-    await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
-    alone = await takeTimes(page, range(2, 15));
-    drawing = await nativeFastMs();
-    const concurrent = nativeFastMs();
-    together = await takeTimes(page, range(20, 10));
-    nativeTogether = await concurrent;
-  } finally {
-    await browser.close();
-    await server.close();
+  const rows = [];
+  for (const [label, query] of [['one worker', '&cpu_workers=1'], ['as chosen', '']]) {
+    const before = await nativeFastMs();
+    const server = await serve();
+    const browser = await launch({ webgpu: true });
+    const row = { label, before };
+    try {
+      const { page } = await openPage(browser.context, server.url, '?generator=cpu' + query + (process.env.PAGE_QUERY || ''));
+      await waitForStatus(page, (s) => s.first_frame_ms !== null && (s.gpu_check_max_diff !== null || s.notice), 60_000, 'generator ready');
+      await page.evaluate((u) => window.gesticulate.loadAudio(u), `__data/${SPEECH}`);
+      row.alone = await takeTimes(page, range(2, 15));
+      const s = await status(page);
+      row.workers = s.cpu_workers;
+      row.check = s.split_check_two_ms === null ? 'no second worker' : `start-up check ${s.split_check_one_ms?.toFixed(2)} ms on one worker, ${s.split_check_two_ms?.toFixed(2)} on two`;
+      row.drawing = await nativeFastMs();
+      const concurrent = nativeFastMs();
+      row.together = await takeTimes(page, range(20, 10));
+      row.nativeTogether = await concurrent;
+    } finally {
+      await browser.close();
+      await server.close();
+    }
+    row.after = await nativeFastMs();
+    rows.push(row);
   }
-  const after = await nativeFastMs();
-  console.log(`[CPU generator] page (worker, wasm), takes alone: ${spread(alone)}`);
-  if (before === null) {
-    console.log('[CPU generator] native figure: build target/release/gesticulate');
-    return;
-  }
-  const idle = (before + after) / 2;
   const ratio = (a, b) => (b ? `${(a / b).toFixed(2)}x` : '-');
-  console.log(`[CPU generator] native fast path: ${before.toFixed(2)} ms before, ${after.toFixed(2)} ms after (page/native ${ratio(median(alone), idle)}), ${drawing?.toFixed(2)} ms while the page drew (${ratio(median(alone), drawing)})`);
-  console.log(`[CPU generator] page takes and the native bench at once: page ${spread(together)}, native ${nativeTogether?.toFixed(2)} ms (${ratio(median(together), nativeTogether)})`);
+  for (const r of rows) {
+    console.log(`[CPU generator, ${r.label}] page on ${r.workers} worker(s) (${r.check}), takes alone: ${spread(r.alone)}`);
+    if (r.before === null) {
+      console.log('[CPU generator] native figure: build target/release/gesticulate');
+      continue;
+    }
+    const idle = (r.before + r.after) / 2;
+    console.log(`[CPU generator, ${r.label}] native fast path (one thread): ${r.before.toFixed(2)} ms before, ${r.after.toFixed(2)} ms after (page/native ${ratio(median(r.alone), idle)}), ${r.drawing?.toFixed(2)} ms while the page drew (${ratio(median(r.alone), r.drawing)})`);
+    console.log(`[CPU generator, ${r.label}] page takes and the native bench at once: page ${spread(r.together)}, native ${r.nativeTogether?.toFixed(2)} ms (${ratio(median(r.together), r.nativeTogether)})`);
+  }
 }
 
 const which = process.argv[2] || 'both';

@@ -3,7 +3,11 @@
 // fetched and inflated once), then every message goes to the Rust side
 // (crates/web-app/src/gen_worker.rs), which analyses audio and runs the generators. Thin glue
 // only: messages that arrive while the module is being instantiated wait in a queue.
-import init, { genWorkerMessage } from '../pkg/gesticulate.js';
+//
+// It starts the split helper (split-worker.js), a nested worker with the same module, which
+// the CPU generator's single chunks can share their GRU directions with; where nested workers
+// are not available the CPU generator runs here alone.
+import init, { genWorkerMessage, genWorkerSplitHelper } from '../pkg/gesticulate.js';
 
 let ready = false;
 const waiting = [];
@@ -18,12 +22,24 @@ function deliver(data) {
   }
 }
 
+function startSplitHelper(module) {
+  if (typeof Worker === 'undefined') return;
+  try {
+    const helper = new Worker(new URL('./split-worker.js', import.meta.url), { type: 'module' });
+    helper.postMessage({ type: 'module', module });
+    genWorkerSplitHelper(helper);
+  } catch (e) {
+    console.warn(`gesticulate worker: no split helper (${e && e.message ? e.message : e}); the CPU generator runs on one worker`);
+  }
+}
+
 self.onmessage = (event) => {
   const data = event.data;
   if (data && data.type === 'module') {
     init({ module_or_path: data.module }).then(
       () => {
         ready = true;
+        startSplitHelper(data.module);
         for (const queued of waiting.splice(0)) deliver(queued);
       },
       (e) => self.postMessage({ type: 'load_failed', message: `the generation worker cannot start the wasm module: ${e && e.message ? e.message : e}` }),

@@ -174,6 +174,7 @@ impl App {
             s.post(ToWorker::Start {
                 try_gpu: webgpu,
                 forced: url_param("generator"),
+                cpu_workers: url_param("cpu_workers").and_then(|n| n.parse().ok()),
             });
         }
         let (seed_edit, energy_edit) = {
@@ -614,6 +615,9 @@ impl App {
                 "generator",
                 match s.generator_kind {
                     GeneratorKind::Gpu => "WGSL on WebGPU (in a worker)".to_string(),
+                    GeneratorKind::Cpu if s.cpu_workers == 2 => {
+                        "CPU, wasm (in two workers)".to_string()
+                    }
                     GeneratorKind::Cpu => "CPU, wasm (in a worker)".to_string(),
                 },
             );

@@ -18,11 +18,16 @@ pub fn now_ms() -> f64 {
     performance_now()
 }
 
+/// Calls `handler` once after `ms` milliseconds.
+pub fn set_timeout_ms(handler: &js_sys::Function, ms: i32) {
+    let _ = set_timeout(handler, ms);
+}
+
 /// Resolves after `ms` milliseconds: lets the page draw and the audio callbacks run, or lets
 /// the worker take in the messages that arrived meanwhile.
 pub async fn sleep_ms(ms: i32) {
     let promise = js_sys::Promise::new(&mut |resolve, _| {
-        let _ = set_timeout(&resolve, ms);
+        set_timeout_ms(&resolve, ms);
     });
     let _ = JsFuture::from(promise).await;
 }

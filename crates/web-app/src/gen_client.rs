@@ -170,6 +170,8 @@ fn apply(s: &mut State, message: FromWorker) {
         FromWorker::Probe(p) => {
             s.check_ms = p.check_ms;
             s.gpu_check_max_diff = p.max_diff;
+            s.cpu_workers = p.cpu_workers;
+            s.split_ms = p.split_ms;
             if p.notice.is_some() {
                 s.notice = p.notice;
             }

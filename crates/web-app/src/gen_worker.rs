@@ -45,7 +45,8 @@ use wasm_bindgen::prelude::*;
 use crate::live_pacing::every_frames_for;
 
 use crate::clock::{now_ms, sleep_ms};
-use crate::protocol::{FromWorker, ProbeReport, ToWorker};
+use crate::protocol::{post_to_parent, FromWorker, ProbeReport, ToWorker};
+use crate::split::SplitHelper;
 
 /// Generator batches the GPU buffers are sized for.
 const GPU_MAX_BATCH: usize = 4;
@@ -54,26 +55,40 @@ const RUN_MS_SMOOTHING: f64 = 0.1;
 
 /// The CPU generator the worker runs (and checks the WGSL one against): the fast one, with
 /// simd128 kernels (the crate's docs say why the reference stays for tests only).
-pub fn make_cpu_generator(
-    weights: GeneratorWeights,
-) -> Result<Box<dyn ChunkGenerator>, ModelError> {
-    Ok(Box::new(FastGenerator::new(&weights, GPU_MAX_BATCH)?))
+pub fn make_cpu_generator(weights: &GeneratorWeights) -> Result<FastGenerator, ModelError> {
+    FastGenerator::new(weights, GPU_MAX_BATCH)
 }
 
 /// The model on the GPU when there is one, else on the CPU.
 struct Generators {
     /// Awaited with `run_async`: the worker must not block while the GPU works.
     gpu: Option<GpuGenerator>,
-    cpu: Box<dyn ChunkGenerator>,
+    cpu: FastGenerator,
+    /// The second worker of the CPU generator's single chunks, where the start-up check found
+    /// two workers faster than one.
+    split: Option<SplitHelper>,
 }
 
 impl Generators {
     /// One output per chunk input.
     async fn run(&mut self, inputs: &[gesture_model::ChunkInput]) -> Result<Vec<Vec<f32>>, String> {
-        match self.gpu.as_mut() {
-            Some(gpu) => gpu.run_async(inputs).await.map_err(|e| e.to_string()),
-            None => self.cpu.generate(inputs).map_err(|e| e.to_string()),
+        if let Some(gpu) = self.gpu.as_mut() {
+            return gpu.run_async(inputs).await.map_err(|e| e.to_string());
         }
+        if let (Some(helper), [input]) = (self.split.as_mut(), inputs) {
+            match helper.run(&mut self.cpu, input).await {
+                Ok(poses) => return Ok(vec![poses]),
+                Err(e) => {
+                    // The chunk runs again on this worker alone, and so do the next ones.
+                    web_sys::console::warn_1(
+                        &format!("gesticulate worker: {e}; the CPU generator runs on one worker")
+                            .into(),
+                    );
+                    self.split = None;
+                }
+            }
+        }
+        self.cpu.generate(inputs).map_err(|e| e.to_string())
     }
 }
 
@@ -149,7 +164,10 @@ impl Drop for LiveInput {
 #[derive(Default)]
 struct Inbox {
     /// The model and the CPU generator between `init` and `start`.
-    loaded: Option<(Model, Box<dyn ChunkGenerator>)>,
+    loaded: Option<(Model, FastGenerator)>,
+    /// The split helper worker (`genWorkerSplitHelper`) until `start` hands it to the
+    /// generation loop; dropped (and ended) where it cannot be used.
+    helper: Option<SplitHelper>,
     started: bool,
     /// The newest file job's generation: a running job with another one stops.
     file_generation: u64,
@@ -189,11 +207,14 @@ thread_local! {
 
 /// Sends a message to the page.
 fn post(message: FromWorker) {
-    let (data, transfer) = message.encode();
-    let scope: web_sys::DedicatedWorkerGlobalScope = js_sys::global().unchecked_into();
-    if let Err(e) = scope.post_message_with_transfer(&data, &transfer) {
-        web_sys::console::error_2(&"gesticulate worker: cannot post a message".into(), &e);
-    }
+    post_to_parent(message.encode());
+}
+
+/// `genWorkerSplitHelper(worker)`: `gen-worker.js` hands over the split helper worker it
+/// started (before any message of the page is delivered).
+#[wasm_bindgen(js_name = genWorkerSplitHelper)]
+pub fn gen_worker_split_helper(worker: web_sys::Worker) {
+    INBOX.with(|inbox| inbox.borrow_mut().helper = Some(SplitHelper::new(worker)));
 }
 
 /// `genWorkerMessage(data)`: called by `gen-worker.js` for every message from the page, once
@@ -224,13 +245,20 @@ pub fn gen_worker_message(data: JsValue) {
 fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
     match message {
         ToWorker::Init { manifest, weights } => {
-            let loaded = Model::from_bytes(&manifest, &weights.to_vec()).and_then(|model| {
-                let cpu = make_cpu_generator(model.weights.clone())?;
+            let weights = weights.to_vec();
+            let loaded = Model::from_bytes(&manifest, &weights).and_then(|model| {
+                let cpu = make_cpu_generator(&model.weights)?;
                 Ok((model, cpu))
             });
             match loaded {
                 Ok(loaded) => {
-                    inbox.borrow_mut().loaded = Some(loaded);
+                    let mut i = inbox.borrow_mut();
+                    i.loaded = Some(loaded);
+                    if let Some(Err(e)) = i.helper.as_ref().map(|h| h.load(&manifest, &weights)) {
+                        web_sys::console::warn_1(&format!("gesticulate worker: {e}").into());
+                        i.helper = None;
+                    }
+                    drop(i);
                     post(FromWorker::Loaded);
                 }
                 Err(e) => post(FromWorker::LoadFailed {
@@ -238,7 +266,11 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
                 }),
             }
         }
-        ToWorker::Start { try_gpu, forced } => {
+        ToWorker::Start {
+            try_gpu,
+            forced,
+            cpu_workers,
+        } => {
             let mut i = inbox.borrow_mut();
             if i.started {
                 return;
@@ -252,8 +284,14 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
             };
             i.started = true;
             i.manifest = Some(model.manifest.clone());
+            let choice = Choice {
+                try_gpu,
+                forced,
+                cpu_workers,
+                helper: i.helper.take(),
+            };
             let inbox = inbox.clone();
-            wasm_bindgen_futures::spawn_local(run(inbox, model, cpu, try_gpu, forced));
+            wasm_bindgen_futures::spawn_local(run(inbox, model, cpu, choice));
         }
         ToWorker::AnalysePiece { id, samples } => {
             let mut i = inbox.borrow_mut();
@@ -408,15 +446,25 @@ fn live_audio(inbox: &Rc<RefCell<Inbox>>, session: u64, samples: &[f32], frame: 
     });
 }
 
+/// What the page asked of the generators at start, and the split helper if there is one.
+struct Choice {
+    try_gpu: bool,
+    /// `?generator=gpu|cpu`.
+    forced: Option<String>,
+    /// `?cpu_workers=1|2`.
+    cpu_workers: Option<u8>,
+    helper: Option<SplitHelper>,
+}
+
 /// Probes the generators, reports the outcome, then runs forever: file jobs first, then live
 /// input.
-async fn run(
-    inbox: Rc<RefCell<Inbox>>,
-    model: Model,
-    cpu: Box<dyn ChunkGenerator>,
-    try_gpu: bool,
-    forced: Option<String>,
-) {
+async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice: Choice) {
+    let Choice {
+        try_gpu,
+        forced,
+        cpu_workers,
+        helper,
+    } = choice;
     let Model { manifest, weights } = model;
     let mut notice = None;
     let gpu = if try_gpu {
@@ -432,14 +480,22 @@ async fn run(
     } else {
         None
     };
-    let mut generators = Generators { gpu, cpu };
+    let mut generators = Generators {
+        gpu,
+        cpu,
+        split: None,
+    };
     let mut report = self_check(&manifest, &mut generators, forced.as_deref()).await;
     report.notice = report.notice.or(notice);
     // The live hop starts from the chosen generator's time on one chunk.
     let chunk_ms = match (report.gpu, report.check_ms) {
         (true, Some((gpu_ms, _))) => gpu_ms,
-        (false, Some((_, cpu_ms))) => cpu_ms,
-        (_, None) => time_cpu_chunk(&manifest, generators.cpu.as_mut()),
+        _ => {
+            let (one, two) = split_check(&manifest, &mut generators, helper, cpu_workers).await;
+            report.split_ms = two.map(|two| (one, two));
+            report.cpu_workers = if generators.split.is_some() { 2 } else { 1 };
+            two.filter(|_| generators.split.is_some()).unwrap_or(one)
+        }
     };
     inbox.borrow_mut().chunk_ms = Some(chunk_ms);
     post(FromWorker::Probe(report));
@@ -453,24 +509,109 @@ async fn run(
     }
 }
 
-/// Milliseconds the CPU generator takes for one chunk (the faster of two runs after a
-/// warm-up).
-fn time_cpu_chunk(manifest: &Manifest, cpu: &mut dyn ChunkGenerator) -> f64 {
+/// Logical cores below which the CPU generator stays on one worker unless `?cpu_workers=2`
+/// asks for two: the page's drawing (a software adapter's threads among it) and its main
+/// thread need the rest, and on two cores a second worker only competes with them.
+const SPLIT_MIN_CORES: u32 = 4;
+/// Untimed runs before the start-up check times the CPU generator: the first runs of a wasm
+/// function run on the engine's baseline code until its optimising compiler has finished.
+const CHECK_WARM_UP_RUNS: usize = 6;
+/// Timed runs of each way at the check, alternated; the fastest of each counts.
+const CHECK_RUNS: usize = 3;
+/// How much faster two workers must be at the check to be used.
+const SPLIT_MIN_GAIN: f64 = 0.8;
+
+/// Times the CPU generator's single chunks on one worker and, with `helper`, on two; keeps
+/// the helper in `generators.split` where two are faster (or `forced` says how many).
+/// Returns the ms per chunk of each; a helper that fails or disagrees is dropped.
+async fn split_check(
+    manifest: &Manifest,
+    generators: &mut Generators,
+    helper: Option<SplitHelper>,
+    forced: Option<u8>,
+) -> (f64, Option<f64>) {
     let features = vec![[-25.0, 55.0, 0.6]; manifest.architecture.chunk_frames];
     let Some(inputs) = ChunkedSynthesis::for_file(manifest, &features, &[3])
         .ok()
         .and_then(|s| s.next_inputs())
     else {
-        return 0.0;
+        return (0.0, None);
     };
-    let _ = cpu.generate(&inputs);
-    (0..2)
-        .map(|_| {
-            let t0 = now_ms();
-            let _ = cpu.generate(&inputs);
-            now_ms() - t0
-        })
-        .fold(f64::INFINITY, f64::min)
+    let cores = logical_cores();
+    let wanted = match forced {
+        Some(n) => n == 2,
+        None => cores >= SPLIT_MIN_CORES,
+    };
+    let helper = helper.filter(|_| wanted);
+    let warn = |e: String| {
+        web_sys::console::warn_1(
+            &format!("gesticulate worker: {e}; the CPU generator runs on one worker").into(),
+        );
+    };
+    let helper = match helper {
+        Some(h) => match h.loaded().await {
+            Ok(()) => Some(h),
+            Err(e) => {
+                warn(e);
+                None
+            }
+        },
+        None => None,
+    };
+    for _ in 0..CHECK_WARM_UP_RUNS {
+        let _ = generators.run(&inputs).await;
+    }
+    let Some(helper) = helper else {
+        return (time_cpu(generators, &inputs, CHECK_RUNS).await.0, None);
+    };
+    generators.split = Some(helper);
+    for _ in 0..CHECK_WARM_UP_RUNS {
+        let _ = generators.run(&inputs).await;
+    }
+    let (mut one, mut two) = (f64::INFINITY, f64::INFINITY);
+    let mut agree = true;
+    for _ in 0..CHECK_RUNS {
+        let helper = generators.split.take();
+        let (ms, whole) = time_cpu(generators, &inputs, 1).await;
+        one = one.min(ms);
+        generators.split = helper;
+        let (ms, split) = time_cpu(generators, &inputs, 1).await;
+        two = two.min(ms);
+        // The split run is meant to give the same bits; anything else means a broken helper.
+        agree &= generators.split.is_some() && split == whole;
+    }
+    if !agree {
+        if generators.split.take().is_some() {
+            warn("the split run disagrees with the whole one".to_string());
+        }
+        return (one, None);
+    }
+    if forced != Some(2) && two >= SPLIT_MIN_GAIN * one {
+        generators.split = None;
+    }
+    (one, Some(two))
+}
+
+/// The machine's logical cores as the browser reports them (1 where it does not).
+fn logical_cores() -> u32 {
+    let scope: web_sys::WorkerGlobalScope = js_sys::global().unchecked_into();
+    (scope.navigator().hardware_concurrency() as u32).max(1)
+}
+
+/// The CPU generator's ms for one chunk (the fastest of `runs`), and its last output.
+async fn time_cpu(
+    generators: &mut Generators,
+    inputs: &[gesture_model::ChunkInput],
+    runs: usize,
+) -> (f64, Vec<Vec<f32>>) {
+    let mut output = Vec::new();
+    let mut best = f64::INFINITY;
+    for _ in 0..runs {
+        let t0 = now_ms();
+        output = generators.run(inputs).await.unwrap_or_default();
+        best = best.min(now_ms() - t0);
+    }
+    (best, output)
 }
 
 /// The WGSL generator on a WebGPU device of the worker's own (WebGPU works in dedicated
@@ -522,6 +663,8 @@ async fn self_check(
         check_ms: None,
         max_diff: None,
         notice: None,
+        cpu_workers: 1,
+        split_ms: None,
     };
     let Some(gpu) = generators.gpu.as_mut() else {
         return report;

@@ -13,6 +13,7 @@
 //! - `scene`, `view_blit`: the avatar drawn into a texture (by the avatar crate's WebGPU
 //!   renderer, or its WebGL2 fallback) and shown in egui's pass;
 //! - `gen_worker`: the worker's side: the generators, file takes and live chunks;
+//! - `split`: the CPU generator's single chunks over two workers, one per GRU direction;
 //! - `gen_client`: the page's side: posts audio and requests, applies the replies;
 //! - `protocol`: the messages between the two;
 //! - `audio`, `mic`: Web Audio decoding, playback, the microphone's AudioWorklet;
@@ -47,6 +48,7 @@ page_modules!(
     protocol,
     recorder,
     scene,
+    split,
     state,
     view_blit,
 );

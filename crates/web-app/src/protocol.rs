@@ -19,10 +19,12 @@ pub enum ToWorker {
         weights: Uint8Array,
     },
     /// The page knows its adapter: probe the generators (the WGSL one only where `try_gpu`)
-    /// and start serving jobs. `forced` is `?generator=gpu|cpu`.
+    /// and start serving jobs. `forced` is `?generator=gpu|cpu`, `cpu_workers`
+    /// `?cpu_workers=1|2` (how many workers the CPU generator's single chunks use).
     Start {
         try_gpu: bool,
         forced: Option<String>,
+        cpu_workers: Option<u8>,
     },
     /// The next piece of a decoded file's mono samples (transferred) for analysis `id`; the
     /// page sends a long file in pieces so that no single copy holds up its main thread.
@@ -65,6 +67,12 @@ pub struct ProbeReport {
     pub max_diff: Option<f32>,
     /// What the page should tell the user about the choice, if anything.
     pub notice: Option<String>,
+    /// Workers the CPU generator's single chunks run on: 2 where splitting each GRU layer's
+    /// directions over a second worker was faster at the check, else 1.
+    pub cpu_workers: u8,
+    /// Milliseconds for one chunk on the CPU at that check: (one worker, two); `None` where
+    /// the second worker did not start.
+    pub split_ms: Option<(f64, f64)>,
 }
 
 /// The worker to the page.
@@ -131,6 +139,14 @@ pub enum FromWorker {
     Error {
         message: String,
     },
+}
+
+/// Posts an encoded message from a dedicated worker to whoever started it.
+pub fn post_to_parent((data, transfer): (JsValue, Array)) {
+    let scope: web_sys::DedicatedWorkerGlobalScope = js_sys::global().unchecked_into();
+    if let Err(e) = scope.post_message_with_transfer(&data, &transfer) {
+        web_sys::console::error_2(&"gesticulate worker: cannot post a message".into(), &e);
+    }
 }
 
 /// A message under construction, with the buffers it transfers.
@@ -230,6 +246,12 @@ impl In<'_> {
             .ok_or_else(|| format!("`{key}` is not a boolean"))
     }
 
+    fn byte_array(&self, key: &str) -> Result<Uint8Array, String> {
+        self.value(key)?
+            .dyn_into()
+            .map_err(|_| format!("`{key}` is not a Uint8Array"))
+    }
+
     fn floats(&self, key: &str) -> Result<Float32Array, String> {
         self.value(key)?
             .dyn_into()
@@ -280,12 +302,20 @@ impl ToWorker {
                 out.set("manifest", &Uint8Array::from(manifest.as_slice()))
                     .moved("weights", &weights, buffer)
             }
-            ToWorker::Start { try_gpu, forced } => {
-                out.set("try_gpu", &JsValue::from_bool(try_gpu)).set(
+            ToWorker::Start {
+                try_gpu,
+                forced,
+                cpu_workers,
+            } => out
+                .set("try_gpu", &JsValue::from_bool(try_gpu))
+                .set(
                     "forced",
                     &forced.map_or(JsValue::NULL, |f| JsValue::from_str(&f)),
                 )
-            }
+                .set(
+                    "cpu_workers",
+                    &cpu_workers.map_or(JsValue::NULL, |n| JsValue::from_f64(n.into())),
+                ),
             ToWorker::AnalysePiece { id, samples } => out.u64("id", id).floats("samples", &samples),
             ToWorker::Analyse { id, sample_rate_hz } => {
                 out.u64("id", id).u64("rate", sample_rate_hz.into())
@@ -324,19 +354,17 @@ impl ToWorker {
         let m = In(data);
         Ok(match m.str("type")?.as_str() {
             "init" => ToWorker::Init {
-                manifest: m
-                    .value("manifest")?
-                    .dyn_into::<Uint8Array>()
-                    .map_err(|_| "`manifest` is not a Uint8Array")?
-                    .to_vec(),
-                weights: m
-                    .value("weights")?
-                    .dyn_into()
-                    .map_err(|_| "`weights` is not a Uint8Array")?,
+                manifest: m.byte_array("manifest")?.to_vec(),
+                weights: m.byte_array("weights")?,
             },
             "start" => ToWorker::Start {
                 try_gpu: m.bool("try_gpu")?,
                 forced: m.opt_str("forced"),
+                cpu_workers: m
+                    .opt("cpu_workers")
+                    .and_then(|v| v.as_f64())
+                    .filter(|n| *n == 1.0 || *n == 2.0)
+                    .map(|n| n as u8),
             },
             "analyse_piece" => ToWorker::AnalysePiece {
                 id: m.u64("id")?,
@@ -398,7 +426,13 @@ impl FromWorker {
             FromWorker::Loaded => out,
             FromWorker::LoadFailed { message } => out.str("message", &message),
             FromWorker::Probe(p) => {
-                let out = out.set("gpu", &JsValue::from_bool(p.gpu));
+                let out = out
+                    .set("gpu", &JsValue::from_bool(p.gpu))
+                    .u64("cpu_workers", p.cpu_workers.into());
+                let out = match p.split_ms {
+                    Some((one, two)) => out.f64("split_one_ms", one).f64("split_two_ms", two),
+                    None => out,
+                };
                 let out = match p.check_ms {
                     Some((gpu, cpu)) => out.f64("check_gpu_ms", gpu).f64("check_cpu_ms", cpu),
                     None => out,
@@ -486,6 +520,12 @@ impl FromWorker {
                 },
                 max_diff: m.f64("max_diff").ok().map(|d| d as f32),
                 notice: m.opt_str("notice"),
+                cpu_workers: u8::try_from(m.u64("cpu_workers")?)
+                    .map_err(|_| "`cpu_workers` is out of range")?,
+                split_ms: match (m.f64("split_one_ms"), m.f64("split_two_ms")) {
+                    (Ok(one), Ok(two)) => Some((one, two)),
+                    _ => None,
+                },
             }),
             "analysed" => FromWorker::Analysed {
                 id: m.u64("id")?,
@@ -532,6 +572,133 @@ impl FromWorker {
                 stop: m.bool("stop")?,
             },
             "error" => FromWorker::Error {
+                message: m.str("message")?,
+            },
+            other => return Err(format!("unknown message `{other}`")),
+        })
+    }
+}
+
+/// The generation worker to its split helper, the second worker of the CPU generator's split
+/// runs ([`crate::split`]).
+pub enum ToSplit {
+    /// The model, once: the manifest's JSON and the safetensors bytes (transferred).
+    Init {
+        manifest: Vec<u8>,
+        weights: Uint8Array,
+    },
+    /// Split run `run`'s chunk: the helper runs step 1 on the reverse direction.
+    Layer1 {
+        run: u64,
+        audio: Float32Array,
+        z: Float32Array,
+        seed: Float32Array,
+    },
+    /// The forward GRU-1 states of run `run`: the helper runs step 2.
+    Layer2 { run: u64, states: Float32Array },
+}
+
+/// The split helper to the generation worker.
+pub enum FromSplit {
+    /// The model loaded; the helper takes runs.
+    Loaded,
+    /// The reverse direction's states of run `run` after step `layer` (1 or 2).
+    States {
+        run: u64,
+        layer: u8,
+        states: Float32Array,
+    },
+    /// Loading or a step failed (`run` 0 for loading).
+    Failed { run: u64, message: String },
+}
+
+impl ToSplit {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ToSplit::Init { .. } => "split_init",
+            ToSplit::Layer1 { .. } => "split_layer1",
+            ToSplit::Layer2 { .. } => "split_layer2",
+        }
+    }
+
+    pub fn encode(self) -> (JsValue, Array) {
+        let out = Out::new(self.kind());
+        match self {
+            ToSplit::Init { manifest, weights } => {
+                let buffer = weights.buffer().into();
+                out.set("manifest", &Uint8Array::from(manifest.as_slice()))
+                    .moved("weights", &weights, buffer)
+            }
+            ToSplit::Layer1 {
+                run,
+                audio,
+                z,
+                seed,
+            } => out
+                .u64("run", run)
+                .floats("audio", &audio)
+                .floats("z", &z)
+                .floats("seed", &seed),
+            ToSplit::Layer2 { run, states } => out.u64("run", run).floats("states", &states),
+        }
+        .done()
+    }
+
+    pub fn decode(data: &JsValue) -> Result<Self, String> {
+        let m = In(data);
+        Ok(match m.str("type")?.as_str() {
+            "split_init" => ToSplit::Init {
+                manifest: m.byte_array("manifest")?.to_vec(),
+                weights: m.byte_array("weights")?,
+            },
+            "split_layer1" => ToSplit::Layer1 {
+                run: m.u64("run")?,
+                audio: m.floats("audio")?,
+                z: m.floats("z")?,
+                seed: m.floats("seed")?,
+            },
+            "split_layer2" => ToSplit::Layer2 {
+                run: m.u64("run")?,
+                states: m.floats("states")?,
+            },
+            other => return Err(format!("unknown message `{other}`")),
+        })
+    }
+}
+
+impl FromSplit {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FromSplit::Loaded => "split_loaded",
+            FromSplit::States { .. } => "split_states",
+            FromSplit::Failed { .. } => "split_failed",
+        }
+    }
+
+    pub fn encode(self) -> (JsValue, Array) {
+        let out = Out::new(self.kind());
+        match self {
+            FromSplit::Loaded => out,
+            FromSplit::States { run, layer, states } => out
+                .u64("run", run)
+                .u64("layer", layer.into())
+                .floats("states", &states),
+            FromSplit::Failed { run, message } => out.u64("run", run).str("message", &message),
+        }
+        .done()
+    }
+
+    pub fn decode(data: &JsValue) -> Result<Self, String> {
+        let m = In(data);
+        Ok(match m.str("type")?.as_str() {
+            "split_loaded" => FromSplit::Loaded,
+            "split_states" => FromSplit::States {
+                run: m.u64("run")?,
+                layer: u8::try_from(m.u64("layer")?).map_err(|_| "`layer` is out of range")?,
+                states: m.floats("states")?,
+            },
+            "split_failed" => FromSplit::Failed {
+                run: m.u64("run")?,
                 message: m.str("message")?,
             },
             other => return Err(format!("unknown message `{other}`")),

@@ -206,6 +206,10 @@ pub struct State {
     pub gpu_check_max_diff: Option<f32>,
     /// Milliseconds for one chunk at the start-up check: (GPU, CPU).
     pub check_ms: Option<(f64, f64)>,
+    /// Workers the CPU generator's single chunks run on (1, or 2 when split by direction).
+    pub cpu_workers: u8,
+    /// The CPU generator's ms per chunk at the start-up check: (one worker, two).
+    pub split_ms: Option<(f64, f64)>,
     /// Text of the file being loaded or the last load's outcome.
     pub loads: u64,
 }
@@ -257,6 +261,8 @@ impl State {
             mic_session: 0,
             gpu_check_max_diff: None,
             check_ms: None,
+            cpu_workers: 1,
+            split_ms: None,
             loads: 0,
         }
     }
