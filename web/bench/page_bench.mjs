@@ -3,10 +3,12 @@
 // animated frame, fps and p95 frame time at 960x540 in headless Chromium (idle, a file playing,
 // and a file playing while it is recorded), generator ms per chunk in the page, mic-to-motion
 // latency. Run after scripts/build-web.sh:
-//   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both]
+//   node web/bench/page_bench.mjs [webgpu|webgl2|cpu|both|workers]
 // `cpu` (also part of `both`): the page's CPU generator against the native fast path on the
 // same machine: timed before and after the page's takes and while the page draws, then with
-// the page's takes and the native bench at once. LIVE_TAKE_S=60 adds a 60 s microphone take that
+// the page's takes and the native bench at once; on one worker, on two and as the page
+// chooses. `workers`: the generation worker alone (no app, nothing drawing), on one worker
+// and on two, against the native fast path. LIVE_TAKE_S=60 adds a 60 s microphone take that
 // shows whether the page keeps up (the audio backlog and the shown frames' lag over time).
 import { execFile } from 'node:child_process';
 import fs from 'node:fs';
@@ -151,9 +153,9 @@ const spread = (sorted) => `median ${median(sorted).toFixed(2)} ms per chunk ove
 const range = (start, count) => Array.from({ length: count }, (_, i) => start + i);
 
 /// The page's CPU generator (in the worker, wasm simd128) against the native fast path on
-/// the same machine, each seed regenerating the whole file take chunk by chunk (B=1), once
-/// on one worker (`?cpu_workers=1`) and once as the page chooses (two workers, one per GRU
-/// direction, where its start-up check finds them faster):
+/// the same machine, each seed regenerating the whole file take chunk by chunk (B=1), on one
+/// worker (`?cpu_workers=1`), on two (`?cpu_workers=2`: one per GRU direction) and as the page
+/// chooses (two where the machine has 4+ cores and its start-up check finds them faster):
 /// 1. the page's takes alone, with the native fast path (one thread) timed before and after
 ///    them and while the page only draws (the same load on the cores as during its takes);
 /// 2. the page's takes while the native bench runs beside them (both compete for the cores,
@@ -162,7 +164,7 @@ async function benchCpuGenerator() {
   const speech = dataFile(SPEECH);
   if (!speech) return;
   const rows = [];
-  for (const [label, query] of [['one worker', '&cpu_workers=1'], ['as chosen', '']]) {
+  for (const [label, query] of [['one worker', '&cpu_workers=1'], ['two workers', '&cpu_workers=2'], ['as chosen', '']]) {
     const before = await nativeFastMs();
     const server = await serve();
     const browser = await launch({ webgpu: true });
@@ -199,12 +201,95 @@ async function benchCpuGenerator() {
   }
 }
 
+/// One take after another of 30 s of speech-like features in a bare generation worker:
+/// runs in the page's origin with no app, so nothing draws beside it. Returns the chunks' ms
+/// (the first take's left out: the engine is still compiling) and the workers they ran on.
+async function workerTakes(cpuWorkers) {
+  const gunzip = async (url) => new Uint8Array(await new Response((await fetch(url)).body.pipeThrough(new DecompressionStream('gzip'))).arrayBuffer());
+  const module = await WebAssembly.compile(await gunzip('/pkg/gesticulate_bg.wasm.gz'));
+  const weights = await gunzip('/model/default.safetensors.gz');
+  const manifest = new Uint8Array(await (await fetch('/model/default.json')).arrayBuffer());
+  const worker = new Worker('/js/gen-worker.js', { type: 'module' });
+  const replies = [];
+  let wake = null;
+  worker.onmessage = (e) => {
+    replies.push(e.data);
+    if (wake) wake();
+  };
+  const next = async (types) => {
+    for (;;) {
+      const i = replies.findIndex((r) => types.includes(r.type) || /failed|error/.test(r.type));
+      if (i >= 0) {
+        const r = replies.splice(i, 1)[0];
+        if (!types.includes(r.type)) throw new Error(`${r.type}: ${r.message}`);
+        return r;
+      }
+      await new Promise((resolve) => { wake = resolve; });
+    }
+  };
+  worker.postMessage({ type: 'module', module });
+  worker.postMessage({ type: 'init', manifest, weights }, [weights.buffer]);
+  await next(['loaded']);
+  worker.postMessage({ type: 'start', try_gpu: false, forced: 'cpu', cpu_workers: cpuWorkers });
+  const probe = await next(['probe']);
+  const frames = 20 * 30;
+  const features = new Float32Array(frames * 3);
+  for (let i = 0; i < frames; i += 1) {
+    features.set([-30 + 10 * Math.sin(i * 0.3), 50 + 5 * Math.sin(i * 0.05), i % 40 < 28 ? 1 : 0], 3 * i);
+  }
+  const ms = [];
+  const used = new Set();
+  for (let take = 1; take <= 6; take += 1) {
+    worker.postMessage({ type: 'file', generation: String(take), seed: String(take), energy: 1, features: features.slice() });
+    for (;;) {
+      const r = await next(['chunk', 'motion']);
+      if (r.type === 'motion') break;
+      if (take > 1) {
+        ms.push(r.ms);
+        used.add(r.workers);
+      }
+    }
+  }
+  worker.terminate();
+  return { ms: ms.sort((a, b) => a - b), workers: [...used].join('+'), check: [probe.split_one_ms, probe.split_two_ms] };
+}
+
+/// The generation worker with nothing drawing beside it (`workers`): one worker and two,
+/// twice each, alternated, against the native fast path (one thread) timed before and after.
+/// Where the page draws on a software adapter, its threads take the cores a second worker
+/// would use; here they are free, as on a machine with more cores than the page needs.
+async function benchWorkersIdle() {
+  const before = await nativeFastMs();
+  const server = await serve();
+  const browser = await launch({ webgpu: false });
+  const runs = [];
+  try {
+    const page = await browser.context.newPage();
+    await page.goto(server.url + 'model/default.json');
+    for (const n of [1, 2, 1, 2]) runs.push({ n, ...(await page.evaluate(workerTakes, n)) });
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+  const after = await nativeFastMs();
+  const q = (sorted, f) => sorted[Math.floor(f * (sorted.length - 1))].toFixed(2);
+  for (const r of runs) {
+    console.log(`[bare worker, cpu_workers=${r.n}] ran on ${r.workers} worker(s): median ${q(r.ms, 0.5)} ms per chunk (p10 ${q(r.ms, 0.1)}, p90 ${q(r.ms, 0.9)}) over ${r.ms.length} chunks; start-up check ${r.check.map((c) => c?.toFixed(2)).join(' / ')} ms on one / two`);
+  }
+  if (before !== null) {
+    const native = (before + after) / 2;
+    console.log(`[bare worker] native fast path (one thread): ${before.toFixed(2)} ms before, ${after.toFixed(2)} ms after`);
+    for (const r of runs) console.log(`[bare worker, cpu_workers=${r.n}] page/native ${(Number(q(r.ms, 0.5)) / native).toFixed(2)}x`);
+  }
+}
+
 const which = process.argv[2] || 'both';
-if (!['webgpu', 'webgl2', 'both', 'cpu'].includes(which)) {
-  console.error(`usage: node web/bench/page_bench.mjs [webgpu|webgl2|both|cpu], not ${which}`);
+if (!['webgpu', 'webgl2', 'both', 'cpu', 'workers'].includes(which)) {
+  console.error(`usage: node web/bench/page_bench.mjs [webgpu|webgl2|both|cpu|workers], not ${which}`);
   process.exit(2);
 }
 reportSize();
 if (which === 'cpu' || which === 'both') await benchCpuGenerator();
+if (which === 'workers') await benchWorkersIdle();
 if (which === 'webgpu' || which === 'both') await benchPath('WebGPU', true);
 if (which === 'webgl2' || which === 'both') await benchPath('WebGL2', false);

@@ -9,10 +9,11 @@
 //!   and `gesticulate bench generator --wasm` times [`time_fast_generator`].
 
 use gesture_model::fast::simd::Backend;
+use gesture_model::fast::Direction;
 use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
-use gesture_model::{ChunkGenerator, CpuGenerator, FastGenerator, Model};
+use gesture_model::{ChunkGenerator, ChunkInput, CpuGenerator, FastGenerator, Model};
 use wasm_bindgen::prelude::*;
 
 /// Decodes a WAV file's bytes to mono samples.
@@ -40,7 +41,9 @@ pub fn extract_model_frames(samples: &[f32], sample_rate_hz: u32) -> Result<u32,
 
 /// The fast generator against the reference in this wasm build, on the bundled model: the
 /// golden inputs, random batches of 1, 3 and 16 chunks and a 70-chunk sequence. Returns a JSON
-/// object with the backend's name and the largest difference of each case (normalised units).
+/// object with the backend's name, the largest difference of each case (normalised units) and
+/// `split_same_bits`: whether split runs (the page's two workers, here one after the other)
+/// gave the whole runs' bits on the random batch of 3.
 #[wasm_bindgen]
 pub fn fast_generator_check() -> Result<String, JsError> {
     let model = Model::bundled()?;
@@ -68,11 +71,35 @@ pub fn fast_generator_check() -> Result<String, JsError> {
     let diff =
         chunk_by_chunk_difference(&mut reference, &first_seed, &chunks, &chain, a.seed_frames)?;
     cases.push(format!("\"sequence_70\": {diff}"));
+    cases.push(format!(
+        "\"split_same_bits\": {}",
+        split_same_bits(&model, &random_chunk_inputs(&a, 3, 30))?
+    ));
     Ok(format!(
         "{{\"backend\": \"{}\", {}}}",
         fast.backend().name(),
         cases.join(", ")
     ))
+}
+
+/// Whether split runs of `inputs` (each chunk's GRU directions on two generators) give the
+/// bits of whole runs.
+fn split_same_bits(model: &Model, inputs: &[ChunkInput]) -> Result<bool, JsError> {
+    let make = || FastGenerator::new(&model.weights, 1);
+    let (mut whole, mut forward, mut reverse) = (make()?, make()?, make()?);
+    let mut same = true;
+    for input in inputs {
+        let mut want = vec![0.0; whole.output_len()];
+        whole.generate_into(std::slice::from_ref(input), &mut want)?;
+        let forward1 = forward.split_layer1(input, Direction::Forward)?.to_vec();
+        let reverse1 = reverse.split_layer1(input, Direction::Reverse)?.to_vec();
+        let reverse2 = reverse.split_layer2(&forward1)?.to_vec();
+        forward.split_layer2(&reverse1)?;
+        let mut got = vec![f32::NAN; whole.output_len()];
+        forward.split_output(&reverse2, &mut got)?;
+        same &= got == want;
+    }
+    Ok(same)
 }
 
 /// Milliseconds per chunk of the fast generator in this wasm build (bundled model, `batch`

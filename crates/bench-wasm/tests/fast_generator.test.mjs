@@ -36,6 +36,7 @@ test('fast_matches_reference in wasm with simd128', () => {
     const bound = key === 'sequence_70' ? CHAIN_CHUNK_TOLERANCE : REFERENCE_TOLERANCE;
     assert.ok(report[key] <= bound, `${key}: ${report[key]} from the reference`);
   }
+  assert.equal(report.split_same_bits, true, 'split runs (the page\'s two workers) give the whole runs\' bits');
   const ms = wasm.time_fast_generator(false, 1, 3, 5, () => performance.now());
   console.log(`fast generator in wasm: ${ms.toFixed(2)} ms per chunk (B=1)`);
   assert.ok(ms > 0);

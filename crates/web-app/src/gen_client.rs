@@ -189,7 +189,8 @@ fn apply(s: &mut State, message: FromWorker) {
                 s.progress = Some(text);
             }
         }
-        FromWorker::Chunk { ms } => {
+        FromWorker::Chunk { ms, workers } => {
+            s.cpu_workers = workers;
             s.chunks_generated += 1;
             s.last_generator_ms = ms;
         }

@@ -47,6 +47,7 @@ use crate::live_pacing::every_frames_for;
 use crate::clock::{now_ms, sleep_ms};
 use crate::protocol::{post_to_parent, FromWorker, ProbeReport, ToWorker};
 use crate::split::SplitHelper;
+use crate::split_choice::SplitChoice;
 
 /// Generator batches the GPU buffers are sized for.
 const GPU_MAX_BATCH: usize = 4;
@@ -64,20 +65,44 @@ struct Generators {
     /// Awaited with `run_async`: the worker must not block while the GPU works.
     gpu: Option<GpuGenerator>,
     cpu: FastGenerator,
-    /// The second worker of the CPU generator's single chunks, where the start-up check found
-    /// two workers faster than one.
+    /// The second worker of the CPU generator's single chunks, where it started and the
+    /// machine has the cores (or the page asked for it).
     split: Option<SplitHelper>,
+    /// Whether the next single chunk runs split, from the times of each way.
+    choice: SplitChoice,
+    /// Workers the newest run used.
+    last_workers: u8,
 }
 
 impl Generators {
     /// One output per chunk input.
     async fn run(&mut self, inputs: &[gesture_model::ChunkInput]) -> Result<Vec<Vec<f32>>, String> {
         if let Some(gpu) = self.gpu.as_mut() {
+            self.last_workers = 1;
             return gpu.run_async(inputs).await.map_err(|e| e.to_string());
         }
-        if let (Some(helper), [input]) = (self.split.as_mut(), inputs) {
+        let split = inputs.len() == 1 && self.split.is_some() && self.choice.next_is_split();
+        let t0 = now_ms();
+        let out = self.run_cpu(inputs, split).await;
+        if out.is_ok() && self.last_workers == 1 + u8::from(split) {
+            self.choice.record(split, now_ms() - t0);
+        }
+        out
+    }
+
+    /// One output per chunk input on the CPU, a single chunk split over two workers where
+    /// `split` asks and the helper is there.
+    async fn run_cpu(
+        &mut self,
+        inputs: &[gesture_model::ChunkInput],
+        split: bool,
+    ) -> Result<Vec<Vec<f32>>, String> {
+        if let (true, Some(helper), [input]) = (split, self.split.as_mut(), inputs) {
             match helper.run(&mut self.cpu, input).await {
-                Ok(poses) => return Ok(vec![poses]),
+                Ok(poses) => {
+                    self.last_workers = 2;
+                    return Ok(vec![poses]);
+                }
                 Err(e) => {
                     // The chunk runs again on this worker alone, and so do the next ones.
                     web_sys::console::warn_1(
@@ -88,6 +113,7 @@ impl Generators {
                 }
             }
         }
+        self.last_workers = 1;
         self.cpu.generate(inputs).map_err(|e| e.to_string())
     }
 }
@@ -484,6 +510,8 @@ async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice
         gpu,
         cpu,
         split: None,
+        choice: SplitChoice::new(cpu_workers.map(|n| n == 2)),
+        last_workers: 1,
     };
     let mut report = self_check(&manifest, &mut generators, forced.as_deref()).await;
     report.notice = report.notice.or(notice);
@@ -493,8 +521,9 @@ async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice
         _ => {
             let (one, two) = split_check(&manifest, &mut generators, helper, cpu_workers).await;
             report.split_ms = two.map(|two| (one, two));
-            report.cpu_workers = if generators.split.is_some() { 2 } else { 1 };
-            two.filter(|_| generators.split.is_some()).unwrap_or(one)
+            let split = generators.split.is_some() && generators.choice.prefers_split();
+            report.cpu_workers = 1 + u8::from(split);
+            two.filter(|_| split).unwrap_or(one)
         }
     };
     inbox.borrow_mut().chunk_ms = Some(chunk_ms);
@@ -513,17 +542,18 @@ async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice
 /// asks for two: the page's drawing (a software adapter's threads among it) and its main
 /// thread need the rest, and on two cores a second worker only competes with them.
 const SPLIT_MIN_CORES: u32 = 4;
-/// Untimed runs before the start-up check times the CPU generator: the first runs of a wasm
-/// function run on the engine's baseline code until its optimising compiler has finished.
+/// Untimed runs of each way before the start-up check times the CPU generator: the first
+/// runs of a wasm function run on the engine's baseline code until its optimising compiler has
+/// finished.
 const CHECK_WARM_UP_RUNS: usize = 6;
 /// Timed runs of each way at the check, alternated; the fastest of each counts.
 const CHECK_RUNS: usize = 3;
-/// How much faster two workers must be at the check to be used.
-const SPLIT_MIN_GAIN: f64 = 0.8;
 
-/// Times the CPU generator's single chunks on one worker and, with `helper`, on two; keeps
-/// the helper in `generators.split` where two are faster (or `forced` says how many).
-/// Returns the ms per chunk of each; a helper that fails or disagrees is dropped.
+/// Times the CPU generator's single chunks on one worker and, with `helper`, on two, and
+/// books the times in `generators.choice` (which goes on choosing by the times of the runs
+/// that follow). Keeps the helper in `generators.split` where the machine has the cores or
+/// `forced` asks for two workers. Returns the ms per chunk of each; a helper that fails or
+/// disagrees is dropped.
 async fn split_check(
     manifest: &Manifest,
     generators: &mut Generators,
@@ -537,57 +567,54 @@ async fn split_check(
     else {
         return (0.0, None);
     };
-    let cores = logical_cores();
     let wanted = match forced {
         Some(n) => n == 2,
-        None => cores >= SPLIT_MIN_CORES,
+        None => logical_cores() >= SPLIT_MIN_CORES,
     };
-    let helper = helper.filter(|_| wanted);
     let warn = |e: String| {
         web_sys::console::warn_1(
             &format!("gesticulate worker: {e}; the CPU generator runs on one worker").into(),
         );
     };
-    let helper = match helper {
-        Some(h) => match h.loaded().await {
-            Ok(()) => Some(h),
-            Err(e) => {
-                warn(e);
-                None
-            }
-        },
-        None => None,
-    };
-    for _ in 0..CHECK_WARM_UP_RUNS {
-        let _ = generators.run(&inputs).await;
-    }
-    let Some(helper) = helper else {
-        return (time_cpu(generators, &inputs, CHECK_RUNS).await.0, None);
-    };
-    generators.split = Some(helper);
-    for _ in 0..CHECK_WARM_UP_RUNS {
-        let _ = generators.run(&inputs).await;
-    }
-    let (mut one, mut two) = (f64::INFINITY, f64::INFINITY);
-    let mut agree = true;
-    for _ in 0..CHECK_RUNS {
-        let helper = generators.split.take();
-        let (ms, whole) = time_cpu(generators, &inputs, 1).await;
-        one = one.min(ms);
-        generators.split = helper;
-        let (ms, split) = time_cpu(generators, &inputs, 1).await;
-        two = two.min(ms);
-        // The split run is meant to give the same bits; anything else means a broken helper.
-        agree &= generators.split.is_some() && split == whole;
-    }
-    if !agree {
-        if generators.split.take().is_some() {
-            warn("the split run disagrees with the whole one".to_string());
+    if let Some(helper) = helper.filter(|_| wanted) {
+        match helper.loaded().await {
+            Ok(()) => generators.split = Some(helper),
+            Err(e) => warn(e),
         }
+    }
+    let ways: &[bool] = if generators.split.is_some() {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    for &split in ways {
+        for _ in 0..CHECK_WARM_UP_RUNS {
+            let _ = generators.run_cpu(&inputs, split).await;
+        }
+    }
+    let mut best = [f64::INFINITY; 2];
+    let mut outputs: [Vec<Vec<f32>>; 2] = Default::default();
+    for _ in 0..CHECK_RUNS {
+        for &split in ways {
+            let t0 = now_ms();
+            let out = generators.run_cpu(&inputs, split).await.unwrap_or_default();
+            let ms = now_ms() - t0;
+            if generators.last_workers == 1 + u8::from(split) {
+                best[usize::from(split)] = best[usize::from(split)].min(ms);
+                generators.choice.record(split, ms);
+            }
+            outputs[usize::from(split)] = out;
+        }
+    }
+    let [one, two] = best;
+    if generators.split.is_none() {
         return (one, None);
     }
-    if forced != Some(2) && two >= SPLIT_MIN_GAIN * one {
+    // The split run is meant to give the same bits; anything else means a broken helper.
+    if outputs[0] != outputs[1] {
+        warn("the split run disagrees with the whole one".to_string());
         generators.split = None;
+        return (one, None);
     }
     (one, Some(two))
 }
@@ -596,22 +623,6 @@ async fn split_check(
 fn logical_cores() -> u32 {
     let scope: web_sys::WorkerGlobalScope = js_sys::global().unchecked_into();
     (scope.navigator().hardware_concurrency() as u32).max(1)
-}
-
-/// The CPU generator's ms for one chunk (the fastest of `runs`), and its last output.
-async fn time_cpu(
-    generators: &mut Generators,
-    inputs: &[gesture_model::ChunkInput],
-    runs: usize,
-) -> (f64, Vec<Vec<f32>>) {
-    let mut output = Vec::new();
-    let mut best = f64::INFINITY;
-    for _ in 0..runs {
-        let t0 = now_ms();
-        output = generators.run(inputs).await.unwrap_or_default();
-        best = best.min(now_ms() - t0);
-    }
-    (best, output)
 }
 
 /// The WGSL generator on a WebGPU device of the worker's own (WebGPU works in dedicated
@@ -769,7 +780,10 @@ async fn file_step(
         let outputs = generators.run(&inputs).await;
         let ms = now_ms() - t0;
         match outputs.and_then(|o| synthesis.accept(&o).map_err(|e| e.to_string())) {
-            Ok(()) => post(FromWorker::Chunk { ms }),
+            Ok(()) => post(FromWorker::Chunk {
+                ms,
+                workers: generators.last_workers,
+            }),
             Err(e) => {
                 fail(format!("the generator failed: {e}"));
                 return true;
@@ -836,7 +850,10 @@ async fn live_step(inbox: &Rc<RefCell<Inbox>>, generators: &mut Generators) -> b
     live.synthesis.set_every_frames(every_frames_for(average));
     if run.kind == RunKind::Canonical {
         // Canonical runs are counted like the file path's chunks.
-        post(FromWorker::Chunk { ms });
+        post(FromWorker::Chunk {
+            ms,
+            workers: generators.last_workers,
+        });
     }
     live.post_shown(hop);
     true

@@ -8,6 +8,8 @@
 //!
 //! - [`live_pacing`]: the live mode's timing decisions, pure, so they also build natively for
 //!   their unit tests;
+//! - [`split_choice`]: whether the CPU generator's next chunk runs on one worker or two, pure
+//!   for the same reason;
 //! - `api`: start-up and the automation API behind `window.gesticulate`;
 //! - `app`: the egui panel and the avatar view, one frame at a time;
 //! - `scene`, `view_blit`: the avatar drawn into a texture (by the avatar crate's WebGPU
@@ -24,6 +26,7 @@
 //! - `clock`: time and yielding on either thread.
 
 pub mod live_pacing;
+pub mod split_choice;
 
 /// Declares the page's modules, which exist on wasm32 only.
 macro_rules! page_modules {

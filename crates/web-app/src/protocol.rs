@@ -93,9 +93,11 @@ pub enum FromWorker {
         generation: u64,
         text: String,
     },
-    /// A file chunk was generated in `ms`.
+    /// A file chunk (or a live canonical one) was generated in `ms`, on `workers` workers
+    /// (1 on the GPU).
     Chunk {
         ms: f64,
+        workers: u8,
     },
     /// The file take's whole motion for `generation` (low-passed).
     Motion {
@@ -456,7 +458,9 @@ impl FromWorker {
             FromWorker::Progress { generation, text } => {
                 out.u64("generation", generation).str("text", &text)
             }
-            FromWorker::Chunk { ms } => out.f64("ms", ms),
+            FromWorker::Chunk { ms, workers } => {
+                out.f64("ms", ms).u64("workers", workers.into())
+            }
             FromWorker::Motion {
                 generation,
                 seed,
@@ -538,7 +542,10 @@ impl FromWorker {
                 generation: m.u64("generation")?,
                 text: m.str("text")?,
             },
-            "chunk" => FromWorker::Chunk { ms: m.f64("ms")? },
+            "chunk" => FromWorker::Chunk {
+                ms: m.f64("ms")?,
+                workers: u8::try_from(m.u64("workers")?).map_err(|_| "`workers` is out of range")?,
+            },
             "motion" => FromWorker::Motion {
                 generation: m.u64("generation")?,
                 seed: m.u64("seed")?,
