@@ -17,7 +17,9 @@
 //! All buffers are allocated in [`FastGenerator::new`] for `max_batch` chunks; larger requests
 //! run in slices of that size. [`FastGenerator::generate_into`] allocates nothing on one
 //! thread. Natively a batch of two or more chunks is split over two threads (the chunks are
-//! independent); a single chunk, as in live input and a file's chain of chunks, runs on one.
+//! independent); a single chunk, as in live input and a file's chain of chunks, runs on one,
+//! or as a split run (each GRU layer's two directions on two generators, see
+//! [`FastGenerator::split_layer1`]), which is how the page shares a chunk between two workers.
 //! The instruction set is chosen at construction ([`simd::Backend::best`]): AVX2 on
 //! x86-64 CPUs that have them, simd128 in wasm builds with that target feature, else portable
 //! Rust.
