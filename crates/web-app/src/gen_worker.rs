@@ -9,6 +9,11 @@
 //! path's grid, shown [`DEFAULT_LOOKAHEAD_FRAMES`] behind the newest audio) and causal
 //! smoother. It never starts eframe or touches the DOM.
 //!
+//! On the CPU it can run each single chunk split over itself and a helper worker, one GRU
+//! direction each ([`crate::split`]): where the machine has [`SPLIT_MIN_CORES`] or more and
+//! [`SplitChoice`] finds two workers faster by the runs' times, or where `?cpu_workers=2`
+//! asks for it.
+//!
 //! Messages ([`crate::protocol`]) come in through [`gen_worker_message`] and land in the
 //! [`Inbox`]. Microphone blocks are analysed as each message arrives and their features go
 //! straight into the live synthesis; then the one async loop ([`run`]) is woken (it sleeps on
