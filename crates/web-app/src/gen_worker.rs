@@ -522,7 +522,11 @@ async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice
     report.notice = report.notice.or(notice);
     // The live hop starts from the chosen generator's time on one chunk.
     let chunk_ms = match (report.gpu, report.check_ms) {
-        (true, Some((gpu_ms, _))) => gpu_ms,
+        (true, Some((gpu_ms, _))) => {
+            // The GPU runs the chunks: the helper worker ends here.
+            drop(helper);
+            gpu_ms
+        }
         _ => {
             let (one, two) = split_check(&manifest, &mut generators, helper, cpu_workers).await;
             report.split_ms = two.map(|two| (one, two));
