@@ -9,7 +9,7 @@
 //!   and `gesticulate bench generator --wasm` times [`time_fast_generator`].
 
 use gesture_model::fast::simd::Backend;
-use gesture_model::fast::Direction;
+use gesture_model::fast::split_in_turn;
 use gesture_model::generator::{chunk_by_chunk_difference, max_abs_difference};
 use gesture_model::golden::Golden;
 use gesture_model::noise::{random_chunk_inputs, random_sequence};
@@ -87,16 +87,20 @@ pub fn fast_generator_check() -> Result<String, JsError> {
 fn split_same_bits(model: &Model, inputs: &[ChunkInput]) -> Result<bool, JsError> {
     let make = || FastGenerator::new(&model.weights, 1);
     let (mut whole, mut forward, mut reverse) = (make()?, make()?, make()?);
+    let states = forward.split_states_len();
+    let (mut fwd, mut rev) = (vec![0.0; states], vec![0.0; states]);
     let mut same = true;
     for input in inputs {
         let mut want = vec![0.0; whole.output_len()];
         whole.generate_into(std::slice::from_ref(input), &mut want)?;
-        let forward1 = forward.split_layer1(input, Direction::Forward)?.to_vec();
-        let reverse1 = reverse.split_layer1(input, Direction::Reverse)?.to_vec();
-        let reverse2 = reverse.split_layer2(&forward1)?.to_vec();
-        forward.split_layer2(&reverse1)?;
         let mut got = vec![f32::NAN; whole.output_len()];
-        forward.split_output(&reverse2, &mut got)?;
+        split_in_turn(
+            &mut forward,
+            &mut reverse,
+            input,
+            [&mut fwd, &mut rev],
+            &mut got,
+        )?;
         same &= got == want;
     }
     Ok(same)

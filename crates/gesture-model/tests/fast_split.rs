@@ -2,32 +2,13 @@
 //! whole run, refuses its steps out of order, and allocates nothing.
 
 use gesture_model::fast::simd::Backend;
-use gesture_model::fast::Direction;
+use gesture_model::fast::{split_in_turn, Direction};
 use gesture_model::noise::random_chunk_inputs;
-use gesture_model::{ChunkInput, FastGenerator, Model, ModelError};
+use gesture_model::{FastGenerator, Model};
 use test_support::alloc::{allocations_during, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// Both sides of a split run, one after the other, as two workers would run them.
-fn split_run(
-    forward: &mut FastGenerator,
-    reverse: &mut FastGenerator,
-    input: &ChunkInput,
-    out: &mut [f32],
-    fwd1: &mut [f32],
-    rev: &mut [f32],
-) -> Result<(), ModelError> {
-    fwd1.copy_from_slice(forward.split_layer1(input, Direction::Forward)?);
-    rev.copy_from_slice(reverse.split_layer1(input, Direction::Reverse)?);
-    // The reverse side's GRU-1 states go forward and the forward side's back.
-    let rev2 = reverse.split_layer2(fwd1)?;
-    let fwd2 = forward.split_layer2(rev)?;
-    fwd1.copy_from_slice(fwd2);
-    rev.copy_from_slice(rev2);
-    forward.split_output(rev, out)
-}
 
 #[test]
 fn split_run_gives_the_whole_runs_bits() {
@@ -53,13 +34,12 @@ fn split_run_gives_the_whole_runs_bits() {
                     .generate_into(std::slice::from_ref(input), &mut want)
                     .expect("valid input");
                 let mut got = vec![f32::NAN; whole.output_len()];
-                split_run(
+                split_in_turn(
                     &mut forward,
                     &mut reverse,
                     input,
+                    [&mut fwd1, &mut rev],
                     &mut got,
-                    &mut fwd1,
-                    &mut rev,
                 )
                 .expect("split run");
                 assert_eq!(got, want, "{name} on {}", backend.name());
@@ -103,13 +83,12 @@ fn split_run_does_not_allocate() {
     let (mut fwd1, mut rev) = (vec![0.0; states], vec![0.0; states]);
     let mut out = vec![0.0; forward.output_len()];
     let (result, allocations) = allocations_during(|| {
-        split_run(
+        split_in_turn(
             &mut forward,
             &mut reverse,
             &input,
+            [&mut fwd1, &mut rev],
             &mut out,
-            &mut fwd1,
-            &mut rev,
         )
     });
     result.expect("split run");

@@ -479,6 +479,28 @@ impl FastGenerator {
     }
 }
 
+/// Both sides of a split run of `input`, one after the other on this thread, as two workers
+/// would run them (for checks that split runs give the whole run's bits): `forward` and
+/// `reverse` are the two sides' generators, `states` two buffers of
+/// [`FastGenerator::split_states_len`] values for the states they swap, `out` the poses.
+/// Allocates nothing.
+pub fn split_in_turn(
+    forward: &mut FastGenerator,
+    reverse: &mut FastGenerator,
+    input: &ChunkInput,
+    states: [&mut [f32]; 2],
+    out: &mut [f32],
+) -> Result<(), ModelError> {
+    let [fwd, rev] = states;
+    fwd.copy_from_slice(forward.split_layer1(input, Direction::Forward)?);
+    rev.copy_from_slice(reverse.split_layer1(input, Direction::Reverse)?);
+    // Each side takes the other's GRU-1 states.
+    let rev2 = reverse.split_layer2(fwd)?;
+    forward.split_layer2(rev)?;
+    rev.copy_from_slice(rev2);
+    forward.split_output(rev, out)
+}
+
 /// Copies one chunk's (checked) inputs into slot `slot` of `s`.
 fn stage(a: &Architecture, s: &mut Scratch, slot: usize, audio: &[f32], z: &[f32], seed: &[f32]) {
     s.audio[slot * audio.len()..(slot + 1) * audio.len()].copy_from_slice(audio);
