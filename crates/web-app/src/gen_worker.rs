@@ -49,7 +49,7 @@ use wasm_bindgen::prelude::*;
 
 use crate::live_pacing::every_frames_for;
 
-use crate::clock::{now_ms, sleep_ms};
+use crate::clock::{now_ms, sleep_ms, wait_until_woken};
 use crate::protocol::{post_to_parent, FromWorker, ProbeReport, ToWorker};
 use crate::split::SplitHelper;
 use crate::split_choice::SplitChoice;
@@ -219,17 +219,12 @@ struct Inbox {
 /// Wakes the generation loop if it waits for work.
 fn wake(inbox: &Rc<RefCell<Inbox>>) {
     let waker = inbox.borrow_mut().waker.take();
-    if let Some(resolve) = waker {
-        let _ = resolve.call0(&JsValue::UNDEFINED);
-    }
+    crate::clock::wake(waker);
 }
 
 /// Resolves at the next [`wake`].
 async fn wait_for_work(inbox: &Rc<RefCell<Inbox>>) {
-    let promise = js_sys::Promise::new(&mut |resolve, _| {
-        inbox.borrow_mut().waker = Some(resolve);
-    });
-    let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
+    wait_until_woken(|resolve| inbox.borrow_mut().waker = Some(resolve), None).await;
 }
 
 thread_local! {

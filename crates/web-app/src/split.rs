@@ -27,7 +27,7 @@ use gesture_model::{ChunkInput, FastGenerator, Model};
 use js_sys::Float32Array;
 use wasm_bindgen::prelude::*;
 
-use crate::clock::set_timeout_ms;
+use crate::clock::{wait_until_woken, wake};
 use crate::protocol::{post_to_parent, FromSplit, ToSplit};
 
 /// How long the generation worker waits for one reply of the helper before it gives up on
@@ -58,9 +58,7 @@ impl Replies {
             r.queue.push_back(reply);
             r.waker.take()
         };
-        if let Some(resolve) = waker {
-            let _ = resolve.call0(&JsValue::UNDEFINED);
-        }
+        wake(waker);
     }
 }
 
@@ -114,11 +112,11 @@ impl SplitHelper {
         if let Some(reply) = self.replies.borrow_mut().queue.pop_front() {
             return reply;
         }
-        let promise = js_sys::Promise::new(&mut |resolve, _| {
-            set_timeout_ms(&resolve, REPLY_TIMEOUT_MS);
-            self.replies.borrow_mut().waker = Some(resolve);
-        });
-        let _ = wasm_bindgen_futures::JsFuture::from(promise).await;
+        wait_until_woken(
+            |resolve| self.replies.borrow_mut().waker = Some(resolve),
+            Some(REPLY_TIMEOUT_MS),
+        )
+        .await;
         self.replies.borrow_mut().queue.pop_front().unwrap_or_else(|| {
             Err(format!(
                 "the split helper did not answer within {REPLY_TIMEOUT_MS} ms"
