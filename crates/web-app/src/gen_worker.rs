@@ -280,9 +280,8 @@ fn handle(inbox: &Rc<RefCell<Inbox>>, message: ToWorker) {
                 Ok(loaded) => {
                     let mut i = inbox.borrow_mut();
                     i.loaded = Some(loaded);
-                    if let Some(Err(e)) = i.helper.as_ref().map(|h| h.load(&manifest, &weights)) {
-                        web_sys::console::warn_1(&format!("gesticulate worker: {e}").into());
-                        i.helper = None;
+                    if let Some(helper) = i.helper.as_mut() {
+                        helper.set_model(manifest, weights);
                     }
                     drop(i);
                     post(FromWorker::Loaded);
@@ -546,9 +545,9 @@ async fn run(inbox: Rc<RefCell<Inbox>>, model: Model, cpu: FastGenerator, choice
 /// asks for two: the page's drawing (a software adapter's threads among it) and its main
 /// thread need the rest, and on two cores a second worker only competes with them.
 const SPLIT_MIN_CORES: u32 = 4;
-/// Untimed runs of each way before the start-up check times the CPU generator: the first
-/// runs of a wasm function run on the engine's baseline code until its optimising compiler has
-/// finished.
+/// Untimed runs of each way before the start-up check compares the two: the first runs of a
+/// wasm function run on the engine's baseline code until its optimising compiler has finished.
+/// With one way only there is nothing to compare, and one warm-up run does.
 const CHECK_WARM_UP_RUNS: usize = 6;
 /// Timed runs of each way at the check, alternated; the fastest of each counts.
 const CHECK_RUNS: usize = 3;
@@ -580,8 +579,8 @@ async fn split_check(
             &format!("gesticulate worker: {e}; the CPU generator runs on one worker").into(),
         );
     };
-    if let Some(helper) = helper.filter(|_| wanted) {
-        match helper.loaded().await {
+    if let Some(mut helper) = helper.filter(|_| wanted) {
+        match helper.start().await {
             Ok(()) => generators.split = Some(helper),
             Err(e) => warn(e),
         }
@@ -591,8 +590,13 @@ async fn split_check(
     } else {
         &[false]
     };
+    let warm_up = if ways.len() == 2 {
+        CHECK_WARM_UP_RUNS
+    } else {
+        1
+    };
     for &split in ways {
-        for _ in 0..CHECK_WARM_UP_RUNS {
+        for _ in 0..warm_up {
             let _ = generators.run_cpu(&inputs, split).await;
         }
     }

@@ -42,6 +42,9 @@ pub struct SplitHelper {
     _on_error: Closure<dyn FnMut(web_sys::ErrorEvent)>,
     /// The newest run's number (replies of older, failed runs are skipped).
     run: u64,
+    /// The model's manifest JSON and safetensors bytes, kept until [`SplitHelper::start`]
+    /// sends them: a helper that will not be used never loads the model.
+    model: Option<(Vec<u8>, Vec<u8>)>,
 }
 
 /// The helper's replies not yet taken, and the waiting step's wake-up.
@@ -89,6 +92,7 @@ impl SplitHelper {
             _on_message: on_message,
             _on_error: on_error,
             run: 0,
+            model: None,
         }
     }
 
@@ -99,12 +103,26 @@ impl SplitHelper {
             .map_err(|e| format!("cannot post to the split helper: {e:?}"))
     }
 
-    /// Hands the helper the model (the manifest's JSON and the safetensors bytes).
-    pub fn load(&self, manifest: &[u8], weights: &[u8]) -> Result<(), String> {
+    /// Keeps the model (the manifest's JSON and the safetensors bytes) for [`Self::start`].
+    pub fn set_model(&mut self, manifest: Vec<u8>, weights: Vec<u8>) {
+        self.model = Some((manifest, weights));
+    }
+
+    /// Sends the helper the model and waits until it has loaded it.
+    pub async fn start(&mut self) -> Result<(), String> {
+        let (manifest, weights) = self
+            .model
+            .take()
+            .ok_or("the split helper has no model to load")?;
         self.send(ToSplit::Init {
-            manifest: manifest.to_vec(),
-            weights: js_sys::Uint8Array::from(weights),
-        })
+            manifest,
+            weights: js_sys::Uint8Array::from(weights.as_slice()),
+        })?;
+        match self.reply().await? {
+            FromSplit::Loaded => Ok(()),
+            FromSplit::Failed { message, .. } => Err(message),
+            other => Err(format!("the split helper sent `{}` first", other.kind())),
+        }
     }
 
     /// The helper's next reply, or an error after [`REPLY_TIMEOUT_MS`] without one.
@@ -122,15 +140,6 @@ impl SplitHelper {
                 "the split helper did not answer within {REPLY_TIMEOUT_MS} ms"
             ))
         })
-    }
-
-    /// Waits until the helper has loaded the model.
-    pub async fn loaded(&self) -> Result<(), String> {
-        match self.reply().await? {
-            FromSplit::Loaded => Ok(()),
-            FromSplit::Failed { message, .. } => Err(message),
-            other => Err(format!("the split helper sent `{}` first", other.kind())),
-        }
     }
 
     /// The reverse states of run `run` after step `layer`.
